@@ -1,0 +1,1 @@
+"""Simulated electronic throttle body: parameter sets, plant core, T-S model, node."""

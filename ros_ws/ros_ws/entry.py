@@ -1,0 +1,37 @@
+"""Entry-point plumbing shared by every node: the Jazzy init/spin/shutdown pattern."""
+from __future__ import annotations
+
+import sys
+from typing import Callable
+
+from .env import prepare_ros_env
+
+
+def run_node(make_node: Callable, args: list[str] | None = None) -> int:
+    """Init rclpy, build the node, spin until Ctrl-C or shutdown, and clean up.
+
+    ``make_node(args)`` gets the non-ROS arguments. Domain errors while building
+    the node (bad parameters or files) are printed as one line, exit code 2.
+    """
+    prepare_ros_env()
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+    argv = sys.argv if args is None else args
+    rclpy.init(args=argv)
+    node = None
+    try:
+        node = make_node(rclpy.utilities.remove_ros_args(argv)[1:])
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ValueError, TypeError, OSError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0

@@ -1,0 +1,114 @@
+"""The tick loop every node runs: a wall-clock timer or the lockstep ``/clock``.
+
+A node hands :class:`TickLoop` its ``Float64`` inputs and a ``step`` callback
+and publishes its outputs from ``step``, once per tick.
+
+* realtime: ``step`` runs on a fixed-rate timer with the latest value of each
+  input (as an ECU task would).
+* lockstep: ``step`` for tick ``k`` runs once ``/clock`` has reached ``k *
+  period`` *and* every input has delivered its message for tick ``k - lag``.
+  Inputs are consumed by index, never "latest", so a run depends only on the
+  seed, not on message arrival order or machine load. ``lag=0`` inputs come
+  from a node earlier in the same tick (e.g. the observer reads the plant's
+  angle of this tick), ``lag=1`` from the previous tick (the plant applies the
+  controller's command of the previous tick), which breaks the loop.
+"""
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+from typing import Callable, Mapping
+
+from std_msgs.msg import Float64
+
+from . import contract
+
+
+@dataclass(frozen=True)
+class Input:
+    """A ``Float64`` input: its topic, lockstep lag in ticks, value before the first message."""
+
+    topic: str
+    lag: int = 0
+    default: float = 0.0
+
+
+StepFn = Callable[[int, Mapping[str, float]], None]
+
+
+class TickLoop:
+    """Runs ``step(tick, inputs)`` once per period, in realtime or lockstep."""
+
+    def __init__(self, node, step: StepFn, inputs: list[Input], period: float,
+                 lockstep: bool):
+        if not period > 0.0:
+            raise ValueError(f"loop period must be > 0, got {period!r}")
+        self._node = node
+        self._step = step
+        self._inputs = list(inputs)
+        self.period = float(period)
+        self.lockstep = lockstep
+        self.tick = 0
+        self.received = {i.topic: 0 for i in self._inputs}
+        self._latest = {i.topic: i.default for i in self._inputs}
+        self._queues = {i.topic: deque() for i in self._inputs}
+        self._popped = {i.topic: 0 for i in self._inputs}   # index of queue[0]
+        self._clock_tick = -1
+        self._subs = [node.create_subscription(Float64, i.topic, self._make_cb(i.topic),
+                                               contract.topic_qos())
+                      for i in self._inputs]
+        if lockstep:
+            from rosgraph_msgs.msg import Clock
+            self._clock_sub = node.create_subscription(Clock, contract.CLOCK_TOPIC,
+                                                       self._on_clock, contract.clock_qos())
+            self._timer = None
+        else:
+            self._timer = node.create_timer(self.period, self._on_timer)
+
+    def _make_cb(self, topic: str):
+        def cb(msg: Float64) -> None:
+            self.received[topic] += 1
+            if self.lockstep:
+                self._queues[topic].append(msg.data)
+                self._try_fire()
+            else:
+                self._latest[topic] = msg.data
+        return cb
+
+    def _on_timer(self) -> None:
+        self._step(self.tick, dict(self._latest))
+        self.tick += 1
+
+    def _on_clock(self, msg) -> None:
+        t = msg.clock.sec + msg.clock.nanosec * 1e-9
+        self._clock_tick = max(self._clock_tick, int(round(t / self.period)))
+        self._try_fire()
+
+    def _value_for(self, inp: Input, tick: int):
+        """The input's value for ``tick`` in lockstep, or None while it has not arrived."""
+        index = tick - inp.lag
+        if index < 0:
+            return inp.default
+        q = self._queues[inp.topic]
+        while q and self._popped[inp.topic] < index:
+            q.popleft()
+            self._popped[inp.topic] += 1
+        if q and self._popped[inp.topic] == index:
+            return q[0]
+        return None
+
+    def _try_fire(self) -> None:
+        while self.tick <= self._clock_tick:
+            values = {}
+            for inp in self._inputs:
+                v = self._value_for(inp, self.tick)
+                if v is None:
+                    return
+                values[inp.topic] = v
+            self._step(self.tick, values)
+            self.tick += 1
+
+    @property
+    def time(self) -> float:
+        """Loop time of the current tick [s]."""
+        return self.tick * self.period
