@@ -1,0 +1,1 @@
+"""T-S fuzzy PDC controller for the electronic throttle."""

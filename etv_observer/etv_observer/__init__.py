@@ -1,0 +1,1 @@
+"""Nonlinear Unknown Input Observer (NUIO) for the T-S fuzzy throttle model."""

@@ -1,0 +1,153 @@
+"""``etv-plant``: the throttle-body plant as a ROS 2 node.
+
+Subscribes ``/etv/voltage``, steps the plant core once per tick and publishes
+``/etv/angle`` (sensor model applied) and the ``/etv/truth/*`` topics. A
+non-finite command is rejected (the last valid one is held) and counted; no
+command for longer than ``watchdog_timeout`` drives 0 V, so the spring returns
+the plate to limp-home. Physical, disturbance and sensor values are read-only
+parameters (set them with ``--ros-args --params-file etv_plant/params/dv-e5.yaml``
+or ``-p NAME:=VALUE``).
+"""
+from __future__ import annotations
+
+import math
+
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from std_msgs.msg import Float64
+
+from ros_ws import contract
+from ros_ws.diagnostics import ERROR, OK, WARN, Health
+from ros_ws.loop import Input, TickLoop
+from ros_ws.node_params import DataclassParams, Spec
+
+from .parameters import PhysicalParams
+from .plant import Disturbances, Sensor, ThrottlePlant
+
+PHYSICAL_SPECS = {
+    "J": Spec("plate-side inertia [kg m^2]", 1e-6, 1.0, True),
+    "B": Spec("viscous damping [N m s/rad]", 0.0, 10.0, True),
+    "Kt": Spec("torque constant, plate side [N m/A]", 1e-4, 100.0, True),
+    "Kv": Spec("back-EMF constant, plate side [V s/rad]", 1e-4, 100.0, True),
+    "R": Spec("armature resistance [ohm]", 1e-3, 1e3, True),
+    "L": Spec("armature inductance [H]", 1e-6, 1.0, True),
+    "m1": Spec("limp-home spring gain [N m/rad]", 0.0, 100.0, True),
+    "D": Spec("limp-home spring preload [N m]", 0.0, 100.0, True),
+    "Fs": Spec("Coulomb friction [N m]", 0.0, 100.0, True),
+    "theta0": Spec("limp-home angle [rad]", -3.2, 3.2, True),
+    "theta_min": Spec("lower hard stop [rad]", -3.2, 3.2, True),
+    "theta_max": Spec("upper hard stop [rad]", -3.2, 3.2, True),
+    "v_supply": Spec("supply voltage, |u| <= v_supply [V]", 0.1, 100.0, True),
+    "gear_ratio": Spec("motor/plate speed ratio (motor-side figures only)", 1.0, 1000.0, True),
+}
+DISTURBANCE_SPECS = {
+    "d_std": Spec("std of the white Gaussian unknown input d(t), held per tick", 0.0, 1e6, True),
+    "d_direction": Spec("direction D of d(t) in (angle, velocity) coordinates", read_only=True),
+    "seed": Spec("seed of d(t)", read_only=True),
+    "step_time": Spec("time of the step perturbation [s]", 0.0, 1e6, True),
+    "step_amplitude": Spec("plate displacement of the step perturbation [rad], 0 = off",
+                           -3.2, 3.2, True),
+    "load_torque": Spec("airflow torque on the plate, positive opening [N m]", -100.0, 100.0, True),
+    "load_time": Spec("time the load torque starts [s]", 0.0, 1e6, True),
+}
+SENSOR_SPECS = {
+    "noise_std": Spec("angle sensor noise std [rad]", 0.0, 1.0, True),
+    "resolution": Spec("angle sensor resolution [rad], 0 = ideal", 0.0, 1.0, True),
+    "seed": Spec("seed of the sensor noise", read_only=True),
+}
+
+
+class PlantNode(Node):
+    """The simulated throttle body on the contract topics."""
+
+    def __init__(self, params: PhysicalParams | None = None,
+                 disturbances: Disturbances | None = None, sensor: Sensor | None = None,
+                 *, context=None, lockstep: bool = False, rate_hz: float = contract.LOOP_RATE_HZ,
+                 theta_init: float | None = None, watchdog_timeout: float = 0.05,
+                 parameter_overrides=None, name: str = "etv_plant"):
+        overrides = list(parameter_overrides or [])
+        if lockstep:
+            overrides.append(Parameter("use_sim_time", value=True))
+        super().__init__(name, context=context, parameter_overrides=overrides,
+                         automatically_declare_parameters_from_overrides=False)
+        self.physical = DataclassParams(self, params or PhysicalParams(), PHYSICAL_SPECS).value
+        self.disturbances = DataclassParams(self, disturbances or Disturbances(),
+                                            DISTURBANCE_SPECS, prefix="disturbance.").value
+        self.sensor = DataclassParams(self, sensor or Sensor(), SENSOR_SPECS,
+                                      prefix="sensor.").value
+        self.declare_parameter("watchdog_timeout", float(watchdog_timeout))
+        theta = self.physical.theta0 if theta_init is None else float(theta_init)
+        self.declare_parameter("theta_init", theta)
+        self.declare_parameter("rate_hz", float(rate_hz))
+        self.plant = ThrottlePlant(self.physical, self.disturbances, self.sensor,
+                                   theta_init=self.get_parameter("theta_init").value)
+        rate = self.get_parameter("rate_hz").value
+        if not (math.isfinite(rate) and rate > 0.0):
+            raise ValueError(f"rate_hz must be > 0, got {rate!r}")
+        self.period = 1.0 / rate
+        qos = contract.topic_qos()
+        topics = (contract.ANGLE,) + contract.TRUTH_TOPICS
+        self._pubs = [self.create_publisher(Float64, t, qos) for t in topics]
+        self.health = Health(self, "etv_plant")
+        self._command = 0.0
+        self._seen = 0
+        self._silent_ticks = 0
+        self.loop = TickLoop(self, self._step, [Input(contract.VOLTAGE, lag=1)],
+                             self.period, lockstep)
+
+    def _step(self, tick: int, inputs) -> None:
+        received = self.loop.received[contract.VOLTAGE]
+        if received != self._seen:
+            self._seen = received
+            self._silent_ticks = 0
+            u = inputs[contract.VOLTAGE]
+            if math.isfinite(u):
+                self._command = u
+            else:
+                self.health.count("rejected_commands")
+        else:
+            self._silent_ticks += 1
+        timeout = self.get_parameter("watchdog_timeout").value
+        watchdog = self._silent_ticks * self.period > timeout
+        if watchdog:
+            self.health.count("watchdog_ticks")
+        self.plant.step(self.period if tick > 0 else 0.0, 0.0 if watchdog else self._command)
+        out = self.plant.sample()
+        for pub, value in zip(self._pubs, (out.angle_measured, out.theta, out.omega,
+                                           out.current, out.voltage_applied, out.disturbance)):
+            pub.publish(Float64(data=value))
+        if watchdog:
+            self.health.set(ERROR, "watchdog: no voltage command, driving 0 V")
+        elif self.health.counters.get("rejected_commands"):
+            self.health.set(WARN, "non-finite voltage commands rejected")
+        else:
+            self.health.set(OK, "ok")
+        self.health.maybe_publish(tick)
+
+
+def main(argv=None) -> int:
+    """Run the plant node (``etv-plant --help`` for options)."""
+    import argparse
+    import sys
+
+    from ros_ws.entry import run_node
+
+    argv = sys.argv if argv is None else argv
+    parser = argparse.ArgumentParser(
+        prog="etv-plant", description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="Parameters: " + ", ".join(list(PHYSICAL_SPECS)
+                                           + ["disturbance." + k for k in DISTURBANCE_SPECS]
+                                           + ["sensor." + k for k in SENSOR_SPECS]
+                                           + ["watchdog_timeout", "theta_init", "rate_hz"]))
+    parser.add_argument("--lockstep", action="store_true",
+                        help="advance on /clock (simulated time) instead of a wall timer")
+
+    def make(rest):
+        opts = parser.parse_args(rest)
+        return PlantNode(lockstep=opts.lockstep)
+
+    if any(a in ("-h", "--help") for a in argv[1:]):
+        parser.print_help()
+        return 0
+    return run_node(make, argv)

@@ -1,0 +1,279 @@
+"""The throttle-body plant core: model (8) with stiction, limp-home detent and hard stops.
+
+State: plate angle ``theta`` [rad], plate velocity ``omega`` [rad/s], armature
+current ``current`` [A]. With plate-side constants (gear folded in)::
+
+    theta' = omega + D1 d
+    J omega' = Kt i - B omega - Fs sgn(omega) - m1 (theta - theta0)
+               - D sgn(theta - theta0) + tau_load + J D2 d
+    L i' = u - R i - Kv omega,        u = clip(command, -v_supply, v_supply)
+
+``d`` is the paper's unknown input along ``D = (D1, D2)`` (reduced coordinates).
+
+Integration: each control period is split into equal sub-steps of at most
+``max_substep``. Between switching events the model is linear with a constant
+forcing, so every sub-step is the exact zero-order-hold solution
+(``expm`` of the augmented matrix). Switching is handled as a hybrid system
+(Karnopp): when the velocity reaches zero the plate sticks if the net torque
+lies inside the friction band; at theta0 the spring preload is set-valued, so
+a slow plate is captured there (the limp-home detent) while
+``|Kt i + tau_load| <= D + Fs``; at a hard stop the plate stops dead (velocity
+zeroed, no penetration) and stays while the net torque presses it there.
+While stuck only the current evolves, again exactly.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+from scipy.linalg import expm
+
+from .errors import ParameterError
+from .parameters import PhysicalParams
+
+CAPTURE_VELOCITY = 0.05
+"""[rad/s] below this speed a plate crossing theta0 is captured by the detent
+when the preload can hold it (its overshoot is then below 1e-6 rad)."""
+
+
+@dataclass(frozen=True)
+class Disturbances:
+    """Unknown inputs of the plant.
+
+    * ``d_std``: standard deviation of the paper's white Gaussian ``d(t)``,
+      drawn once per control period and held over it (band-limited white noise),
+      entering along ``d_direction = (D1, D2)`` (the paper's ``1e3 [1, 1]``).
+    * ``step_time``/``step_amplitude``: the step perturbation, modelled as an
+      instantaneous displacement of the plate by ``step_amplitude`` rad at
+      ``step_time`` (a knock on the plate), clamped to the stops. Disabled when
+      ``step_amplitude == 0``.
+    * ``load_torque`` from ``load_time`` on: a physical torque on the plate
+      (airflow), positive opening.
+    """
+
+    d_std: float = 0.0
+    d_direction: tuple[float, float] = (1e3, 1e3)
+    seed: int = 0
+    step_time: float = 6.0
+    step_amplitude: float = 0.0
+    load_torque: float = 0.0
+    load_time: float = 0.0
+
+    def __post_init__(self):
+        for name in ("d_std", "step_time", "step_amplitude", "load_torque", "load_time"):
+            if not math.isfinite(getattr(self, name)):
+                raise ParameterError(f"{name} must be finite, got {getattr(self, name)!r}")
+        if self.d_std < 0.0:
+            raise ParameterError(f"d_std must be >= 0, got {self.d_std!r}")
+        try:
+            direction = tuple(float(v) for v in self.d_direction)
+        except (TypeError, ValueError):
+            direction = ()
+        if len(direction) != 2 or not all(math.isfinite(v) for v in direction):
+            raise ParameterError(f"d_direction must be two finite numbers, got {self.d_direction!r}")
+        object.__setattr__(self, "d_direction", direction)
+
+
+@dataclass(frozen=True)
+class Sensor:
+    """Angle sensor: additive white Gaussian noise, then quantisation."""
+
+    noise_std: float = 0.0     # rad
+    resolution: float = 0.0    # rad per count, 0 = ideal
+    seed: int = 1
+
+    def __post_init__(self):
+        for name in ("noise_std", "resolution"):
+            v = getattr(self, name)
+            if not math.isfinite(v) or v < 0.0:
+                raise ParameterError(f"{name} must be finite and >= 0, got {v!r}")
+
+
+class PlantOutput(NamedTuple):
+    """What the plant reports at one instant."""
+
+    angle_measured: float
+    theta: float
+    omega: float
+    current: float
+    voltage_applied: float
+    disturbance: float
+
+
+class ThrottlePlant:
+    """Fixed-step simulator of one throttle body; ``step(dt, voltage)`` then ``sample()``."""
+
+    def __init__(self, params: PhysicalParams, disturbances: Disturbances = Disturbances(),
+                 sensor: Sensor = Sensor(), theta_init: float | None = None,
+                 max_substep: float = 1e-4):
+        if not (math.isfinite(max_substep) and max_substep > 0.0):
+            raise ParameterError(f"max_substep must be > 0, got {max_substep!r}")
+        self.p = params
+        self.dist = disturbances
+        self.sensor = sensor
+        self.max_substep = max_substep
+        theta = params.theta0 if theta_init is None else float(theta_init)
+        if not (math.isfinite(theta) and params.theta_min <= theta <= params.theta_max):
+            raise ParameterError(
+                f"theta_init ({theta_init!r}) must lie within [theta_min, theta_max]")
+        self.t = 0.0
+        self.theta = theta
+        self.omega = 0.0
+        self.current = 0.0
+        self.voltage_applied = 0.0
+        self.disturbance = 0.0
+        self.stuck = True
+        self.rejected_commands = 0
+        self._dir = 0.0
+        self._step_done = disturbances.step_amplitude == 0.0
+        self._d_rng = np.random.default_rng(disturbances.seed)
+        self._sensor_rng = np.random.default_rng(sensor.seed)
+        self._zoh_cache: dict[float, tuple] = {}
+
+    # -- public ---------------------------------------------------------------
+    def step(self, dt: float, voltage: float) -> None:
+        """Advance by ``dt`` seconds with ``voltage`` held (zero-order hold).
+
+        ``dt == 0`` holds the state; a negative or non-finite ``dt`` raises
+        ``ValueError``; a non-finite voltage applies 0 V (the driver's safe
+        state) and is counted in ``rejected_commands``.
+        """
+        if not math.isfinite(dt) or dt < 0.0:
+            raise ValueError(f"dt must be finite and >= 0, got {dt!r}")
+        if dt == 0.0:
+            return
+        if not math.isfinite(voltage):
+            self.rejected_commands += 1
+            voltage = 0.0
+        p = self.p
+        u = min(max(float(voltage), -p.v_supply), p.v_supply)
+        self.voltage_applied = u
+        self.disturbance = (float(self._d_rng.normal(0.0, self.dist.d_std))
+                            if self.dist.d_std > 0.0 else 0.0)
+        if not self._step_done and self.t + dt > self.dist.step_time:
+            self._step_done = True
+            self.theta = min(max(self.theta + self.dist.step_amplitude, p.theta_min), p.theta_max)
+            self.stuck = False
+            self._dir = 0.0
+        n = max(1, math.ceil(dt / self.max_substep - 1e-9))
+        h = dt / n
+        tau_load = self.dist.load_torque if self.t + 0.5 * dt >= self.dist.load_time else 0.0
+        for _ in range(n):
+            if self.stuck:
+                self._substep_stuck(h, u, tau_load)
+            else:
+                self._substep_free(h, u, tau_load)
+        self.t += dt
+
+    def sample(self) -> PlantOutput:
+        """The current outputs; draws one sensor-noise sample."""
+        y = self.theta
+        if self.sensor.noise_std > 0.0:
+            y += float(self._sensor_rng.normal(0.0, self.sensor.noise_std))
+        if self.sensor.resolution > 0.0:
+            y = round(y / self.sensor.resolution) * self.sensor.resolution
+        return PlantOutput(y, self.theta, self.omega, self.current, self.voltage_applied,
+                           self.disturbance)
+
+    # -- dynamics -------------------------------------------------------------
+    def _zoh(self, h: float):
+        """Exact ZOH matrices (Phi, Gamma) of the free linear dynamics for step ``h``."""
+        cached = self._zoh_cache.get(h)
+        if cached is None:
+            p = self.p
+            a = np.array([[0.0, 1.0, 0.0],
+                          [-p.m1 / p.J, -p.B / p.J, p.Kt / p.J],
+                          [0.0, -p.Kv / p.L, -p.R / p.L]])
+            m = np.zeros((6, 6))
+            m[:3, :3] = a
+            m[:3, 3:] = np.eye(3)
+            e = expm(m * h)
+            cached = (tuple(map(tuple, e[:3, :3])), tuple(map(tuple, e[:3, 3:])),
+                      math.exp(-p.R * h / p.L))
+            self._zoh_cache[h] = cached
+        return cached
+
+    def _hold(self, tau_ext: float) -> tuple[bool, float]:
+        """Whether the resting plate stays put, and the net torque if it does not."""
+        p, th = self.p, self.theta
+        if th >= p.theta_max:
+            net = tau_ext - p.D
+            return net >= -p.Fs, net
+        if th <= p.theta_min:
+            net = tau_ext + p.D
+            return net <= p.Fs, net
+        if th == p.theta0:
+            return abs(tau_ext) <= p.D + p.Fs, tau_ext - math.copysign(p.D, tau_ext)
+        net = tau_ext - math.copysign(p.D, th - p.theta0)
+        return abs(net) <= p.Fs, net
+
+    def _tau_ext(self, tau_load: float) -> float:
+        """Torque on a resting plate except preload and friction [N m]."""
+        p = self.p
+        return (p.Kt * self.current + tau_load + p.J * self.dist.d_direction[1] * self.disturbance
+                - p.m1 * (self.theta - p.theta0))
+
+    def _try_breakaway(self, tau_load: float) -> bool:
+        holds, net = self._hold(self._tau_ext(tau_load))
+        if holds:
+            self.omega = 0.0
+            self.stuck = True
+            return False
+        self.stuck = False
+        self._dir = math.copysign(1.0, net)
+        return True
+
+    def _clamp_to_stops(self) -> bool:
+        p = self.p
+        if self.theta >= p.theta_max or self.theta <= p.theta_min:
+            self.theta = min(max(self.theta, p.theta_min), p.theta_max)
+            self.omega = 0.0
+            return True
+        return False
+
+    def _substep_stuck(self, h: float, u: float, tau_load: float) -> None:
+        p = self.p
+        alpha = self._zoh(h)[2]
+        self.current = alpha * self.current + (1.0 - alpha) * u / p.R
+        d1 = self.dist.d_direction[0] * self.disturbance
+        if d1 != 0.0:
+            self.theta += d1 * h
+            self._clamp_to_stops()
+        self._try_breakaway(tau_load)
+
+    def _substep_free(self, h: float, u: float, tau_load: float) -> None:
+        p = self.p
+        if self.omega == 0.0 and self._dir == 0.0 and not self._try_breakaway(tau_load):
+            self._substep_stuck(h, u, tau_load)
+            return
+        s_w = math.copysign(1.0, self.omega) if self.omega != 0.0 else self._dir
+        dth = self.theta - p.theta0
+        s_th = math.copysign(1.0, dth) if dth != 0.0 else s_w
+        d = self.disturbance
+        c0 = self.dist.d_direction[0] * d
+        c1 = (p.m1 * p.theta0 - p.D * s_th - p.Fs * s_w + tau_load) / p.J \
+            + self.dist.d_direction[1] * d
+        c2 = u / p.L
+        (f0, f1, f2), (g0, g1, g2), _ = self._zoh(h)
+        z0, z1, z2 = self.theta, self.omega, self.current
+        self.theta = f0[0] * z0 + f0[1] * z1 + f0[2] * z2 + g0[0] * c0 + g0[1] * c1 + g0[2] * c2
+        self.omega = f1[0] * z0 + f1[1] * z1 + f1[2] * z2 + g1[0] * c0 + g1[1] * c1 + g1[2] * c2
+        self.current = f2[0] * z0 + f2[1] * z1 + f2[2] * z2 + g2[0] * c0 + g2[1] * c1 + g2[2] * c2
+        self._dir = 0.0
+        if self._clamp_to_stops():
+            self.stuck = True
+            self._try_breakaway(tau_load)
+            return
+        new_dth = self.theta - p.theta0
+        if (new_dth * s_th < 0.0 and abs(self.omega) < CAPTURE_VELOCITY
+                and abs(self._tau_ext(tau_load) + p.m1 * new_dth) <= p.D + p.Fs):
+            self.theta = p.theta0          # captured by the limp-home detent
+            self.omega = 0.0
+            self.stuck = True
+            self._try_breakaway(tau_load)
+            return
+        if self.omega * s_w <= 0.0:        # velocity reached zero: stick or reverse
+            self.omega = 0.0
+            self._try_breakaway(tau_load)

@@ -1,0 +1,1 @@
+"""Reference generator (PWM, step, ramp, sine, CSV profile) for the throttle angle."""

@@ -1,0 +1,119 @@
+"""In-process tests of the real plant node: voltage in, angle out, watchdog, bad input."""
+from __future__ import annotations
+
+import math
+
+import pytest
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64
+
+from etv_plant.node import PlantNode
+from etv_plant.parameters import PhysicalParams
+from ros_ws import contract
+from ros_ws.diagnostics import ERROR
+
+from conftest import spin_until
+
+
+class Probe(Node):
+    """Test node: publishes voltages (and /clock), records what the plant publishes."""
+
+    def __init__(self, context):
+        super().__init__("probe", context=context)
+        qos = contract.topic_qos()
+        self.voltage = self.create_publisher(Float64, contract.VOLTAGE, qos)
+        self.clock = self.create_publisher(Clock, contract.CLOCK_TOPIC, contract.clock_qos())
+        self.seen = {t: [] for t in (contract.ANGLE,) + contract.TRUTH_TOPICS}
+        for topic in self.seen:
+            self.create_subscription(Float64, topic, self._cb(topic), qos)
+        from diagnostic_msgs.msg import DiagnosticArray
+        self.diag = []
+        self.create_subscription(DiagnosticArray, contract.DIAGNOSTICS,
+                                 lambda m: self.diag.append(m), qos)
+
+    def _cb(self, topic):
+        return lambda msg: self.seen[topic].append(msg.data)
+
+    def publish_tick(self, k: int, period: float) -> None:
+        ns = round(k * period * 1e9)
+        msg = Clock()
+        msg.clock.sec, msg.clock.nanosec = divmod(ns, 1_000_000_000)
+        self.clock.publish(msg)
+
+
+def _setup(ros_context, **kwargs):
+    plant = PlantNode(context=ros_context, **kwargs)
+    probe = Probe(ros_context)
+    ex = SingleThreadedExecutor(context=ros_context)
+    ex.add_node(plant)
+    ex.add_node(probe)
+    return plant, probe, ex
+
+
+def test_lockstep_voltage_moves_plate_and_one_message_per_tick(ros_context):
+    plant, probe, ex = _setup(ros_context, lockstep=True)
+    period = plant.period
+    ticks = 200
+    assert spin_until(ex, lambda: probe.count_publishers(contract.ANGLE) > 0
+                      and plant.count_publishers(contract.VOLTAGE) > 0, 10)
+    assert spin_until(ex, lambda: probe.count_subscribers(contract.CLOCK_TOPIC) > 0, 10)
+    for k in range(ticks):
+        probe.publish_tick(k, period)
+        assert spin_until(ex, lambda: len(probe.seen[contract.ANGLE]) == k + 1, 10), k
+        probe.voltage.publish(Float64(data=12.0))
+        assert spin_until(ex, lambda: plant.loop.received[contract.VOLTAGE] == k + 1, 10)
+    angles = probe.seen[contract.TRUTH_ANGLE]
+    assert len(angles) == ticks
+    assert angles[0] == pytest.approx(PhysicalParams().theta0)
+    assert angles[-1] == pytest.approx(PhysicalParams().theta_max)   # 12 V opens to the stop
+    assert all(b >= a - 1e-12 for a, b in zip(angles, angles[1:]))
+    assert max(probe.seen[contract.TRUTH_VOLTAGE_APPLIED]) == 12.0
+    plant.destroy_node()
+    probe.destroy_node()
+
+
+def test_realtime_watchdog_returns_plate_to_limp_home(ros_context):
+    plant, probe, ex = _setup(ros_context, theta_init=1.2, watchdog_timeout=0.05)
+    # No command ever arrives: after 50 ms the watchdog drives 0 V. With the motor
+    # shorted through the bridge, back-EMF braking slows the return to about 0.6 s.
+    truth = probe.seen[contract.TRUTH_ANGLE]
+    assert spin_until(ex, lambda: len(truth) > 10 and truth[-1] == plant.physical.theta0, 30)
+    assert plant.health.counters.get("watchdog_ticks", 0) > 0
+    assert probe.seen[contract.TRUTH_ANGLE][-1] == pytest.approx(plant.physical.theta0)
+    assert any(s.level == ERROR for m in probe.diag for s in m.status)
+    plant.destroy_node()
+    probe.destroy_node()
+
+
+def test_non_finite_commands_are_rejected_and_counted(ros_context):
+    plant, probe, ex = _setup(ros_context, lockstep=True)
+    assert spin_until(ex, lambda: plant.count_publishers(contract.VOLTAGE) > 0
+                      and probe.count_subscribers(contract.CLOCK_TOPIC) > 0, 10)
+    commands = [3.0, math.nan, math.inf, -math.inf, 1e300]
+    for k in range(len(commands) + 1):
+        probe.publish_tick(k, plant.period)
+        assert spin_until(ex, lambda: len(probe.seen[contract.TRUTH_VOLTAGE_APPLIED]) == k + 1, 10)
+        if k < len(commands):
+            probe.voltage.publish(Float64(data=commands[k]))
+            assert spin_until(ex, lambda: plant.loop.received[contract.VOLTAGE] == k + 1, 10)
+    applied = probe.seen[contract.TRUTH_VOLTAGE_APPLIED]
+    # tick k applies command k-1; NaN/inf hold the last valid 3 V; 1e300 saturates.
+    assert applied[1:] == [3.0, 3.0, 3.0, 3.0, 12.0]
+    assert plant.health.counters["rejected_commands"] == 3
+    assert all(math.isfinite(v) for v in probe.seen[contract.TRUTH_ANGLE])
+    plant.destroy_node()
+    probe.destroy_node()
+
+
+def test_params_are_read_only_and_validated(ros_context):
+    plant = PlantNode(context=ros_context, parameter_overrides=[Parameter("R", value=2.0)])
+    assert plant.physical.R == 2.0
+    result = plant.set_parameters([Parameter("R", value=3.0)])[0]
+    assert not result.successful
+    plant.destroy_node()
+    with pytest.raises(ValueError, match="theta_min"):
+        PlantNode(context=ros_context, parameter_overrides=[Parameter("theta_min", value=2.0)],
+                  name="bad_plant")
