@@ -107,7 +107,7 @@ class ThrottlePlant:
 
     def __init__(self, params: PhysicalParams, disturbances: Disturbances = Disturbances(),
                  sensor: Sensor = Sensor(), theta_init: float | None = None,
-                 max_substep: float = 1e-4):
+                 max_substep: float = 5e-5):
         if not (math.isfinite(max_substep) and max_substep > 0.0):
             raise ParameterError(f"max_substep must be > 0, got {max_substep!r}")
         self.p = params
@@ -190,39 +190,38 @@ class ThrottlePlant:
             m[:3, :3] = a
             m[:3, 3:] = np.eye(3)
             e = expm(m * h)
-            cached = (tuple(map(tuple, e[:3, :3])), tuple(map(tuple, e[:3, 3:])),
-                      math.exp(-p.R * h / p.L))
+            cached = (tuple(map(tuple, e[:3, :3])), tuple(map(tuple, e[:3, 3:])))
             self._zoh_cache[h] = cached
         return cached
 
-    def _hold(self, tau_ext: float) -> tuple[bool, float]:
-        """Whether the resting plate stays put, and the net torque if it does not."""
+    def _band(self) -> tuple[float, float]:
+        """Range of the external torque inside which a resting plate stays put [N m]."""
         p, th = self.p, self.theta
         if th >= p.theta_max:
-            net = tau_ext - p.D
-            return net >= -p.Fs, net
+            return p.D - p.Fs, math.inf
         if th <= p.theta_min:
-            net = tau_ext + p.D
-            return net <= p.Fs, net
+            return -math.inf, p.Fs - p.D
         if th == p.theta0:
-            return abs(tau_ext) <= p.D + p.Fs, tau_ext - math.copysign(p.D, tau_ext)
-        net = tau_ext - math.copysign(p.D, th - p.theta0)
-        return abs(net) <= p.Fs, net
+            return -(p.D + p.Fs), p.D + p.Fs
+        preload = math.copysign(p.D, th - p.theta0)
+        return preload - p.Fs, preload + p.Fs
 
-    def _tau_ext(self, tau_load: float) -> float:
-        """Torque on a resting plate except preload and friction [N m]."""
+    def _offset(self, tau_load: float) -> float:
+        """Torque on a resting plate except motor, preload and friction [N m]."""
         p = self.p
-        return (p.Kt * self.current + tau_load + p.J * self.dist.d_direction[1] * self.disturbance
+        return (tau_load + p.J * self.dist.d_direction[1] * self.disturbance
                 - p.m1 * (self.theta - p.theta0))
 
     def _try_breakaway(self, tau_load: float) -> bool:
-        holds, net = self._hold(self._tau_ext(tau_load))
-        if holds:
+        """Stick (False) or leave rest in the direction of the net torque (True)."""
+        lo, hi = self._band()
+        tau = self.p.Kt * self.current + self._offset(tau_load)
+        if lo <= tau <= hi:
             self.omega = 0.0
             self.stuck = True
             return False
         self.stuck = False
-        self._dir = math.copysign(1.0, net)
+        self._dir = 1.0 if tau > hi else -1.0
         return True
 
     def _clamp_to_stops(self) -> bool:
@@ -234,14 +233,28 @@ class ThrottlePlant:
         return False
 
     def _substep_stuck(self, h: float, u: float, tau_load: float) -> None:
+        """Resting plate: the current rises exactly; break away at the exact instant."""
         p = self.p
-        alpha = self._zoh(h)[2]
-        self.current = alpha * self.current + (1.0 - alpha) * u / p.R
+        i_inf = u / p.R
+        lo, hi = self._band()
+        offset = self._offset(tau_load)
+        i_lim = (hi - offset) / p.Kt if i_inf > self.current else (lo - offset) / p.Kt
+        s = h
+        if (math.isfinite(i_lim) and i_inf != i_lim
+                and (i_inf - i_lim) * (i_lim - self.current) >= 0.0):
+            s = min(h, p.L / p.R * math.log((self.current - i_inf) / (i_lim - i_inf)))
+        self.current = i_inf + (self.current - i_inf) * math.exp(-p.R * s / p.L)
         d1 = self.dist.d_direction[0] * self.disturbance
         if d1 != 0.0:
-            self.theta += d1 * h
+            self.theta += d1 * s
             self._clamp_to_stops()
-        self._try_breakaway(tau_load)
+        if s < h:
+            self.current = i_lim
+            self.stuck = False
+            self._dir = 1.0 if i_inf > i_lim else -1.0
+            self._substep_free(h - s, u, tau_load)
+        else:
+            self._try_breakaway(tau_load)
 
     def _substep_free(self, h: float, u: float, tau_load: float) -> None:
         p = self.p
@@ -256,7 +269,7 @@ class ThrottlePlant:
         c1 = (p.m1 * p.theta0 - p.D * s_th - p.Fs * s_w + tau_load) / p.J \
             + self.dist.d_direction[1] * d
         c2 = u / p.L
-        (f0, f1, f2), (g0, g1, g2), _ = self._zoh(h)
+        (f0, f1, f2), (g0, g1, g2) = self._zoh(h)
         z0, z1, z2 = self.theta, self.omega, self.current
         self.theta = f0[0] * z0 + f0[1] * z1 + f0[2] * z2 + g0[0] * c0 + g0[1] * c1 + g0[2] * c2
         self.omega = f1[0] * z0 + f1[1] * z1 + f1[2] * z2 + g1[0] * c0 + g1[1] * c1 + g1[2] * c2
@@ -268,12 +281,15 @@ class ThrottlePlant:
             return
         new_dth = self.theta - p.theta0
         if (new_dth * s_th < 0.0 and abs(self.omega) < CAPTURE_VELOCITY
-                and abs(self._tau_ext(tau_load) + p.m1 * new_dth) <= p.D + p.Fs):
+                and abs(p.Kt * self.current + self._offset(tau_load) + p.m1 * new_dth)
+                <= p.D + p.Fs):
             self.theta = p.theta0          # captured by the limp-home detent
             self.omega = 0.0
             self.stuck = True
             self._try_breakaway(tau_load)
             return
         if self.omega * s_w <= 0.0:        # velocity reached zero: stick or reverse
-            self.omega = 0.0
-            self._try_breakaway(tau_load)
+            lo, hi = self._band()
+            if lo <= p.Kt * self.current + self._offset(tau_load) <= hi:
+                self.omega = 0.0
+                self.stuck = True

@@ -1,0 +1,125 @@
+"""ROS 2 node ``etv_reference``: publishes y_d on ``/etv/reference`` once per tick.
+
+A thin wrapper of :class:`etv_reference.profiles.Reference`: parameters are the
+fields of :class:`ReferenceConfig` (plus ``rate_hz`` and ``lockstep``), the loop
+is :class:`ros_ws.loop.TickLoop`, and every clamped request is counted on
+``/diagnostics`` (counter ``clamped``, level WARN once it happened).
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import sys
+
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rclpy.exceptions import ParameterException
+from rclpy.node import Node
+from std_msgs.msg import Float64
+
+from etv_plant.errors import ParameterError
+from ros_ws import contract
+from ros_ws.diagnostics import WARN, Health
+from ros_ws.entry import run_node
+from ros_ws.loop import TickLoop
+from ros_ws.node_params import DataclassParams, Spec
+
+from .profiles import KINDS, Reference, ReferenceConfig
+
+NODE_NAME = "etv_reference"
+_ANGLE = (-math.pi, math.pi)
+
+SPECS = {
+    "kind": Spec(f"signal: {' | '.join(KINDS)}", read_only=True),
+    "amplitude": Spec("high level minus low level (pwm, sine, step, ramp) [rad]", *_ANGLE),
+    "offset": Spec("low level; the value at t = 0 for sine, step and ramp [rad]", *_ANGLE),
+    "frequency": Spec("pwm and sine frequency [Hz]", 0.0, 100.0),
+    "duty": Spec("pwm fraction of the period spent high, starting at t = 0 [-]", 0.0, 1.0),
+    "phase": Spec("pwm and sine phase advance [rad]", -2.0 * math.pi, 2.0 * math.pi),
+    "start_time": Spec("step and ramp start time [s]", 0.0, 1.0e6),
+    "rate": Spec("ramp slope magnitude [rad/s]", 0.0, 100.0),
+    "csv_path": Spec("csv profile file: lines time,angle [s, rad], optional header",
+                     read_only=True),
+    "angle_min": Spec("lower clamp of every output [rad]", *_ANGLE),
+    "angle_max": Spec("upper clamp of every output [rad]", *_ANGLE),
+}
+RATE_SPEC = Spec("loop rate [Hz]", 1.0, 10000.0, read_only=True)
+LOCKSTEP_SPEC = Spec("tick on /clock (deterministic mode) instead of a wall-clock timer",
+                     read_only=True)
+
+
+class ReferenceNode(Node):
+    """Publishes the clamped reference on ``contract.REFERENCE`` each tick."""
+
+    def __init__(self, config: ReferenceConfig | None = None, *, context=None,
+                 lockstep: bool = False, rate_hz: float = contract.LOOP_RATE_HZ,
+                 parameter_overrides=None):
+        super().__init__(NODE_NAME, context=context, parameter_overrides=parameter_overrides)
+        try:
+            rate_hz = self.declare_parameter("rate_hz", float(rate_hz), ParameterDescriptor(
+                description=RATE_SPEC.description, read_only=True,
+                floating_point_range=[FloatingPointRange(
+                    from_value=RATE_SPEC.lo, to_value=RATE_SPEC.hi, step=0.0)])).value
+            lockstep = self.declare_parameter("lockstep", bool(lockstep), ParameterDescriptor(
+                description=LOCKSTEP_SPEC.description, read_only=True)).value
+            self._params = DataclassParams(self, config or ReferenceConfig(), SPECS,
+                                           on_change=self._on_config)
+        except ParameterException as exc:
+            raise ParameterError(str(exc)) from exc
+        self._reference = Reference(self._params.value)
+        self._pub = self.create_publisher(Float64, contract.REFERENCE, contract.topic_qos())
+        self._health = Health(self, hardware_id=NODE_NAME, rate_ticks=round(rate_hz))
+        self._health.count("clamped", 0)
+        self._loop = TickLoop(self, self._step, [], 1.0 / rate_hz, lockstep)
+        c = self._params.value
+        self.get_logger().info(
+            f"reference {c.kind} at {rate_hz:g} Hz ({'lockstep' if lockstep else 'realtime'}),"
+            f" clamped to [{c.angle_min:g}, {c.angle_max:g}] rad")
+
+    @property
+    def config(self) -> ReferenceConfig:
+        return self._params.value
+
+    def _on_config(self, config: ReferenceConfig) -> None:
+        self._reference = Reference(config, profile=self._reference.profile)
+
+    def _step(self, tick: int, _inputs) -> None:
+        angle, clamped = self._reference.value(tick * self._loop.period)
+        self._pub.publish(Float64(data=angle))
+        if clamped:
+            self._health.count("clamped")
+            if self._health.level != WARN:
+                c = self.config
+                self._health.set(WARN, f"requests outside [{c.angle_min:g}, {c.angle_max:g}]"
+                                       " rad were clamped")
+                self._health.publish()
+                return
+        self._health.maybe_publish(tick)
+
+
+def _help_text() -> str:
+    defaults = dataclasses.asdict(ReferenceConfig())
+    lines = [f"  {'rate_hz':11} {RATE_SPEC.description} (default {contract.LOOP_RATE_HZ:g})",
+             f"  {'lockstep':11} {LOCKSTEP_SPEC.description} (default False)"]
+    lines += [f"  {name:11} {spec.description} (default {defaults[name]!r})"
+              for name, spec in SPECS.items()]
+    return "\n".join(
+        ["parameters (set with --ros-args -p NAME:=VALUE or --params-file FILE):"] + lines
+        + ["", "example: etv-reference --ros-args -p kind:=sine -p frequency:=0.5"])
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``etv-reference``."""
+    from rclpy.utilities import remove_ros_args
+    argv = sys.argv if argv is None else argv
+    argparse.ArgumentParser(
+        prog="etv-reference", formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Publish the throttle reference y_d on " + contract.REFERENCE
+                    + ", clamped to [angle_min, angle_max]; clamped requests are counted on "
+                    + contract.DIAGNOSTICS + ".",
+        epilog=_help_text()).parse_args(remove_ros_args(argv)[1:])
+    return run_node(lambda _args: ReferenceNode(), argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
