@@ -108,7 +108,9 @@ def test_lockstep_papers_scenario_and_runtime_parameter(ros_context, probe):
     executor, node = probe
     got = collect(node, contract.REFERENCE, Float64)
     clock = node.create_publisher(Clock, contract.CLOCK_TOPIC, contract.clock_qos())
-    ref_node = ReferenceNode(context=ros_context, lockstep=True, rate_hz=20.0)
+    ref_node = ReferenceNode(context=ros_context, parameter_overrides=[
+        Parameter("lockstep", value=True), Parameter("rate_hz", value=20.0)])
+    assert ref_node.get_parameter("use_sim_time").value is True
     start(executor, ref_node, clock)
     clock.publish(clock_msg(2.5))                      # ticks 0..50 at once
     assert spin_until(executor, lambda: len(got) >= 51)
@@ -150,6 +152,7 @@ def test_parameters(ros_context, tmp_path):
     assert node.config == ReferenceConfig(kind="sine", frequency=1.0)
     assert node.describe_parameter("duty").floating_point_range[0].to_value == 1.0
     assert node.describe_parameter("rate_hz").read_only
+    assert node.get_parameter("use_sim_time").value is False
     assert not node.set_parameters([Parameter("duty", value=1.5)])[0].successful
     assert not node.set_parameters([Parameter("kind", value="pwm")])[0].successful
     result = node.set_parameters([Parameter("angle_min", value=1.6)])[0]
@@ -170,7 +173,7 @@ def test_help_lists_the_parameters(capsys):
     assert info.value.code == 0
     out = capsys.readouterr().out
     for name in ("kind", "amplitude", "offset", "frequency", "duty", "csv_path", "rate_hz",
-                 "lockstep", "angle_max"):
+                 "lockstep", "angle_max", "--lockstep"):
         assert name in out
 
 

@@ -13,12 +13,11 @@ from __future__ import annotations
 import math
 
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from std_msgs.msg import Float64
 
 from ros_ws import contract
 from ros_ws.diagnostics import ERROR, OK, WARN, Health
-from ros_ws.loop import Input, TickLoop
+from ros_ws.loop import Input, TickLoop, declare_loop_params, loop_overrides
 from ros_ws.node_params import DataclassParams, Spec
 
 from .parameters import PhysicalParams
@@ -62,14 +61,13 @@ class PlantNode(Node):
 
     def __init__(self, params: PhysicalParams | None = None,
                  disturbances: Disturbances | None = None, sensor: Sensor | None = None,
-                 *, context=None, lockstep: bool = False, rate_hz: float = contract.LOOP_RATE_HZ,
+                 *, context=None, lockstep: bool | None = None, rate_hz: float | None = None,
                  theta_init: float | None = None, watchdog_timeout: float = 0.05,
                  parameter_overrides=None, name: str = "etv_plant"):
-        overrides = list(parameter_overrides or [])
-        if lockstep:
-            overrides.append(Parameter("use_sim_time", value=True))
+        overrides = loop_overrides(lockstep, rate_hz) + list(parameter_overrides or [])
         super().__init__(name, context=context, parameter_overrides=overrides,
                          automatically_declare_parameters_from_overrides=False)
+        lockstep, rate = declare_loop_params(self)
         self.physical = DataclassParams(self, params or PhysicalParams(), PHYSICAL_SPECS).value
         self.disturbances = DataclassParams(self, disturbances or Disturbances(),
                                             DISTURBANCE_SPECS, prefix="disturbance.").value
@@ -78,12 +76,8 @@ class PlantNode(Node):
         self.declare_parameter("watchdog_timeout", float(watchdog_timeout))
         theta = self.physical.theta0 if theta_init is None else float(theta_init)
         self.declare_parameter("theta_init", theta)
-        self.declare_parameter("rate_hz", float(rate_hz))
         self.plant = ThrottlePlant(self.physical, self.disturbances, self.sensor,
                                    theta_init=self.get_parameter("theta_init").value)
-        rate = self.get_parameter("rate_hz").value
-        if not (math.isfinite(rate) and rate > 0.0):
-            raise ValueError(f"rate_hz must be > 0, got {rate!r}")
         self.period = 1.0 / rate
         qos = contract.topic_qos()
         topics = (contract.ANGLE,) + contract.TRUTH_TOPICS
@@ -139,13 +133,12 @@ def main(argv=None) -> int:
         epilog="Parameters: " + ", ".join(list(PHYSICAL_SPECS)
                                            + ["disturbance." + k for k in DISTURBANCE_SPECS]
                                            + ["sensor." + k for k in SENSOR_SPECS]
-                                           + ["watchdog_timeout", "theta_init", "rate_hz"]))
-    parser.add_argument("--lockstep", action="store_true",
-                        help="advance on /clock (simulated time) instead of a wall timer")
+                                           + ["watchdog_timeout", "theta_init", "lockstep",
+                                              "rate_hz"]))
 
     def make(rest):
-        opts = parser.parse_args(rest)
-        return PlantNode(lockstep=opts.lockstep)
+        parser.parse_args(rest)
+        return PlantNode()
 
     if any(a in ("-h", "--help") for a in argv[1:]):
         parser.print_help()

@@ -12,7 +12,6 @@ import dataclasses
 import math
 import sys
 
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from std_msgs.msg import Float64
@@ -21,7 +20,7 @@ from etv_plant.errors import ParameterError
 from ros_ws import contract
 from ros_ws.diagnostics import WARN, Health
 from ros_ws.entry import run_node
-from ros_ws.loop import TickLoop
+from ros_ws.loop import TickLoop, declare_loop_params, loop_overrides
 from ros_ws.node_params import DataclassParams, Spec
 
 from .profiles import KINDS, Reference, ReferenceConfig
@@ -43,25 +42,18 @@ SPECS = {
     "angle_min": Spec("lower clamp of every output [rad]", *_ANGLE),
     "angle_max": Spec("upper clamp of every output [rad]", *_ANGLE),
 }
-RATE_SPEC = Spec("loop rate [Hz]", 1.0, 10000.0, read_only=True)
-LOCKSTEP_SPEC = Spec("tick on /clock (deterministic mode) instead of a wall-clock timer",
-                     read_only=True)
 
 
 class ReferenceNode(Node):
     """Publishes the clamped reference on ``contract.REFERENCE`` each tick."""
 
     def __init__(self, config: ReferenceConfig | None = None, *, context=None,
-                 lockstep: bool = False, rate_hz: float = contract.LOOP_RATE_HZ,
+                 lockstep: bool | None = None, rate_hz: float | None = None,
                  parameter_overrides=None):
-        super().__init__(NODE_NAME, context=context, parameter_overrides=parameter_overrides)
+        overrides = loop_overrides(lockstep, rate_hz) + list(parameter_overrides or [])
+        super().__init__(NODE_NAME, context=context, parameter_overrides=overrides)
         try:
-            rate_hz = self.declare_parameter("rate_hz", float(rate_hz), ParameterDescriptor(
-                description=RATE_SPEC.description, read_only=True,
-                floating_point_range=[FloatingPointRange(
-                    from_value=RATE_SPEC.lo, to_value=RATE_SPEC.hi, step=0.0)])).value
-            lockstep = self.declare_parameter("lockstep", bool(lockstep), ParameterDescriptor(
-                description=LOCKSTEP_SPEC.description, read_only=True)).value
+            lockstep, rate_hz = declare_loop_params(self)
             self._params = DataclassParams(self, config or ReferenceConfig(), SPECS,
                                            on_change=self._on_config)
         except ParameterException as exc:
@@ -99,8 +91,9 @@ class ReferenceNode(Node):
 
 def _help_text() -> str:
     defaults = dataclasses.asdict(ReferenceConfig())
-    lines = [f"  {'rate_hz':11} {RATE_SPEC.description} (default {contract.LOOP_RATE_HZ:g})",
-             f"  {'lockstep':11} {LOCKSTEP_SPEC.description} (default False)"]
+    lines = [f"  {'rate_hz':11} loop rate [Hz] (default {contract.LOOP_RATE_HZ:g})",
+             f"  {'lockstep':11} tick on /clock (simulated time) instead of a wall timer"
+             " (default False)"]
     lines += [f"  {name:11} {spec.description} (default {defaults[name]!r})"
               for name, spec in SPECS.items()]
     return "\n".join(
@@ -112,13 +105,16 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of ``etv-reference``."""
     from rclpy.utilities import remove_ros_args
     argv = sys.argv if argv is None else argv
-    argparse.ArgumentParser(
+    parser = argparse.ArgumentParser(
         prog="etv-reference", formatter_class=argparse.RawDescriptionHelpFormatter,
         description="Publish the throttle reference y_d on " + contract.REFERENCE
                     + ", clamped to [angle_min, angle_max]; clamped requests are counted on "
                     + contract.DIAGNOSTICS + ".",
-        epilog=_help_text()).parse_args(remove_ros_args(argv)[1:])
-    return run_node(lambda _args: ReferenceNode(), argv)
+        epilog=_help_text())
+    parser.add_argument("--lockstep", action="store_true",
+                        help="same as -p lockstep:=true")
+    opts = parser.parse_args(remove_ros_args(argv)[1:])
+    return run_node(lambda _args: ReferenceNode(lockstep=True if opts.lockstep else None), argv)
 
 
 if __name__ == "__main__":

@@ -15,16 +15,17 @@ def run_node(make_node: Callable, args: list[str] | None = None) -> int:
     """
     prepare_ros_env()
     import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException
 
     argv = sys.argv if args is None else args
     rclpy.init(args=argv)
     node = None
     try:
         node = make_node(rclpy.utilities.remove_ros_args(argv)[1:])
-        executor = SingleThreadedExecutor()
+        executor = make_executor()
         executor.add_node(node)
-        executor.spin()
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, TypeError, OSError) as exc:
@@ -35,3 +36,11 @@ def run_node(make_node: Callable, args: list[str] | None = None) -> int:
             node.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+def make_executor(context=None):
+    """The suite's executor: rclpy's EventsExecutor (about 10x the message rate of
+    SingleThreadedExecutor here). Its ``spin()`` never returns in rclpy 7.1.6, so
+    callers loop on ``spin_once(timeout_sec=...)``."""
+    from rclpy.experimental import EventsExecutor
+    return EventsExecutor(context=context)

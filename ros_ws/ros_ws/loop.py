@@ -36,6 +36,39 @@ class Input:
 StepFn = Callable[[int, Mapping[str, float]], None]
 
 
+def loop_overrides(lockstep: bool | None, rate_hz: float | None) -> list:
+    """Parameter overrides for a node built in-process in the given mode.
+
+    ``None`` leaves the value to the command line (``-p lockstep:=true``) or the
+    default. Constructor overrides win over the command line in rclpy, so entry
+    points pass ``None``.
+    """
+    from rclpy.parameter import Parameter
+    out = []
+    if lockstep is not None:
+        out += [Parameter("lockstep", value=bool(lockstep)),
+                Parameter("use_sim_time", value=bool(lockstep))]
+    if rate_hz is not None:
+        out.append(Parameter("rate_hz", value=float(rate_hz)))
+    return out
+
+
+def declare_loop_params(node) -> tuple[bool, float]:
+    """Declare the read-only ``lockstep`` and ``rate_hz`` parameters; return their values."""
+    from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+    node.declare_parameter("lockstep", False, ParameterDescriptor(
+        description="advance on /clock (simulated time, deterministic) instead of a wall timer",
+        read_only=True))
+    node.declare_parameter("rate_hz", contract.LOOP_RATE_HZ, ParameterDescriptor(
+        description="loop rate [Hz]", read_only=True,
+        floating_point_range=[FloatingPointRange(from_value=1.0, to_value=10000.0, step=0.0)]))
+    lockstep = node.get_parameter("lockstep").value
+    if lockstep and not node.get_parameter("use_sim_time").value:
+        from rclpy.parameter import Parameter
+        node.set_parameters([Parameter("use_sim_time", value=True)])   # clock = /clock
+    return lockstep, node.get_parameter("rate_hz").value
+
+
 class TickLoop:
     """Runs ``step(tick, inputs)`` once per period, in realtime or lockstep."""
 

@@ -38,7 +38,9 @@ class DataclassParams:
         for f in dataclasses.fields(initial):
             spec = specs.get(f.name, Spec(f.name))
             default = getattr(initial, f.name)
-            desc = ParameterDescriptor(description=spec.description, read_only=spec.read_only)
+            # Floats accept integer literals on the command line (-p R:=2): _build converts.
+            desc = ParameterDescriptor(description=spec.description, read_only=spec.read_only,
+                                       dynamic_typing=isinstance(default, float))
             if spec.lo is not None and isinstance(default, float):
                 desc.floating_point_range = [FloatingPointRange(
                     from_value=float(spec.lo), to_value=float(spec.hi), step=0.0)]
@@ -56,6 +58,8 @@ class DataclassParams:
             default = kwargs[k]
             if isinstance(default, float) and isinstance(v, int) and not isinstance(v, bool):
                 v = float(v)
+            elif isinstance(default, tuple) and isinstance(v, (list, tuple)):
+                v = tuple(v)
             kwargs[k] = v
         return self._cls(**kwargs)
 
