@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from std_msgs.msg import Float64
 
@@ -86,7 +87,12 @@ class PlantNode(Node):
         self._command = 0.0
         self._seen = 0
         self._silent_ticks = 0
-        self.loop = TickLoop(self, self._step, [Input(contract.VOLTAGE, lag=1)],
+        self.declare_parameter("wait_for_command", True, ParameterDescriptor(
+            description="lockstep only: each tick waits for the controller's command of the "
+                        "previous tick (false: run without a controller)", read_only=True))
+        required = self.get_parameter("wait_for_command").value
+        self.loop = TickLoop(self, self._step,
+                             [Input(contract.VOLTAGE, lag=1, required=required)],
                              self.period, lockstep)
 
     def _step(self, tick: int, inputs) -> None:
@@ -95,7 +101,9 @@ class PlantNode(Node):
             self._seen = received
             self._silent_ticks = 0
             u = inputs[contract.VOLTAGE]
-            if math.isfinite(u):
+            if u is None:
+                pass                      # lockstep without a controller: nothing to apply
+            elif math.isfinite(u):
                 self._command = u
             else:
                 self.health.count("rejected_commands")

@@ -26,11 +26,17 @@ from . import contract
 
 @dataclass(frozen=True)
 class Input:
-    """A ``Float64`` input: its topic, lockstep lag in ticks, value before the first message."""
+    """A ``Float64`` input: its topic, lockstep lag in ticks, value before the first message.
+
+    In lockstep a ``required`` input blocks the tick until its message for
+    ``tick - lag`` has arrived; an optional one passes ``None`` when it has not
+    (e.g. the plant without a controller, whose watchdog then holds 0 V).
+    """
 
     topic: str
     lag: int = 0
     default: float = 0.0
+    required: bool = True
 
 
 StepFn = Callable[[int, Mapping[str, float]], None]
@@ -135,7 +141,7 @@ class TickLoop:
             values = {}
             for inp in self._inputs:
                 v = self._value_for(inp, self.tick)
-                if v is None:
+                if v is None and inp.required:
                     return
                 values[inp.topic] = v
             self._step(self.tick, values)

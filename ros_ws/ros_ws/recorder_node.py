@@ -1,0 +1,186 @@
+"""``etv-record``: records every contract topic into a rosbag2-layout MCAP bag.
+
+Subscriptions are raw (the CDR bytes go to the bag untouched) with the
+contract QoS. Per message:
+
+* ``log_time`` = this node's clock when the message is taken: ROS time, i.e.
+  the simulated ``/clock`` time when ``use_sim_time`` is on (lockstep), else
+  the system (wall) clock. This is what rosbag2 records.
+* ``publish_time`` = the middleware's source timestamp: the publisher's system
+  (wall) clock at ``publish()``, whatever ``use_sim_time`` says.
+
+The bag's ``custom_data`` names both clocks. A callback drains every message
+waiting on its subscription, so the recorder keeps up with 11 topics at 1 kHz.
+Stopping with SIGINT/SIGTERM (or :meth:`Recorder.close`) finalises the bag; a
+recorder killed outright leaves everything up to the last flush readable.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import inspect
+import sys
+import time
+from pathlib import Path
+from typing import Mapping
+
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from . import contract
+from .bag_writer import Rosbag2McapWriter, qos_profile
+
+
+_WITH_INFO = inspect.Signature([
+    inspect.Parameter("msg", inspect.Parameter.POSITIONAL_OR_KEYWORD),
+    inspect.Parameter("info", inspect.Parameter.POSITIONAL_OR_KEYWORD)])
+
+
+def _message_class(type_name: str):
+    pkg, ns, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{pkg}.{ns}"), name)
+
+
+def contract_qos_profiles() -> list[dict]:
+    """The offered QoS recorded for every topic: the contract profile, one publisher's worth."""
+    q = contract.QOS
+    return [qos_profile(q.history, q.depth, q.reliability, q.durability)]
+
+
+def default_bag_dir(root: str = "bags") -> Path:
+    """``bags/etv_YYYY_MM_DD-HH_MM_SS`` (rosbag2's naming, with our prefix)."""
+    return Path(root) / time.strftime("etv_%Y_%m_%d-%H_%M_%S")
+
+
+class Recorder(Node):
+    """Records ``topics`` (default: ``contract.TOPIC_TYPES``) into the bag directory ``out_dir``.
+
+    ``use_sim_time=None`` leaves the parameter to the ROS arguments. Counts of
+    recorded messages are in :attr:`counts` (also :meth:`recorded`); gaps seen
+    in the publishers' sequence numbers on single-publisher topics (every data
+    topic) are in :attr:`lost`.
+    """
+
+    def __init__(self, out_dir, *, topics: Mapping[str, str] | None = None, context=None,
+                 use_sim_time: bool | None = None, node_name: str = "etv_recorder",
+                 chunk_size: int = 128 * 1024, flush_period: float = 0.5):
+        overrides = [] if use_sim_time is None else [Parameter("use_sim_time",
+                                                               value=bool(use_sim_time))]
+        super().__init__(node_name, context=context, parameter_overrides=overrides)
+        self.topics = dict(contract.TOPIC_TYPES if topics is None else topics)
+        sim = self.get_parameter("use_sim_time").value
+        custom = {
+            "log_time_clock": "ros_time_sim" if sim else "system",
+            "publish_time_clock": "system",
+            "loop_rate_hz": repr(contract.LOOP_RATE_HZ),
+            "recorder": "etv-record",
+        }
+        qos = contract_qos_profiles()
+        self._writer = Rosbag2McapWriter(out_dir, {t: (ty, qos) for t, ty in self.topics.items()},
+                                         chunk_size=chunk_size, flush_period=flush_period,
+                                         custom_data=custom)
+        self.bag_dir = self._writer.path
+        self.counts: dict[str, int] = {t: 0 for t in self.topics}
+        self.lost: dict[str, int] = {t: 0 for t in self.topics}
+        self._single_publisher = set(contract.DATA_TOPICS)
+        self._last_seq: dict[str, int] = {}
+        self._subs = {}
+        for topic, type_name in self.topics.items():
+            holder: list = []
+            sub = self.create_subscription(_message_class(type_name), topic,
+                                           self._make_callback(topic, holder),
+                                           contract.topic_qos(), raw=True)
+            holder.append(sub)
+            self._subs[topic] = sub
+        self._flush_timer = self.create_timer(flush_period, self._writer.flush,
+                                              clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.get_logger().info(f"recording {len(self.topics)} topics into {self.bag_dir}")
+
+    def _make_callback(self, topic: str, holder: list):
+        add = self._writer.add_message
+        clock = self.get_clock()
+        track = topic in self._single_publisher
+
+        def record(data: bytes, info: dict) -> None:
+            add(topic, data, clock.now().nanoseconds, info["source_timestamp"])
+            if track:
+                seq = info.get("publication_sequence_number")
+                if seq is not None:
+                    last = self._last_seq.get(topic)
+                    if last is not None and seq > last + 1:
+                        self.lost[topic] += seq - last - 1
+                    self._last_seq[topic] = seq
+            self.counts[topic] += 1
+
+        def on_message(*args) -> None:
+            if self._writer.closed:
+                return
+            record(*(args[0] if len(args) == 1 else args))
+            sub = holder[0]
+            with sub.handle:
+                while True:
+                    taken = sub.handle.take_message(sub.msg_type, True)
+                    if taken is None:
+                        return
+                    record(*taken)
+
+        # rclpy picks "with MessageInfo" from the signature; the executors then call
+        # cb(msg, info) (SingleThreadedExecutor) or cb((msg, info)) (EventsExecutor, 7.1.6).
+        on_message.__signature__ = _WITH_INFO
+        return on_message
+
+    def recorded(self, topic: str | None = None) -> int:
+        """Messages recorded on ``topic``, or in total."""
+        return self.counts[topic] if topic is not None else sum(self.counts.values())
+
+    def flush(self) -> None:
+        """Push everything recorded so far to disk."""
+        self._writer.flush()
+
+    def close(self) -> None:
+        """Finalise the bag (summary, footer, final metadata.yaml). Idempotent."""
+        if not self._writer.closed:
+            self._writer.custom_data["lost_messages"] = repr(sum(self.lost.values()))
+            self._writer.close()
+            self.get_logger().info(f"bag {self.bag_dir} closed: {self.recorded()} messages")
+
+    def destroy_node(self):
+        self.close()
+        return super().destroy_node()
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="etv-record",
+        description="Record every ETV contract topic into a rosbag2 MCAP bag "
+                    "(DIR/metadata.yaml + DIR/<name>_0.mcap). Stop with Ctrl-C or SIGTERM.")
+    parser.add_argument("--out", metavar="DIR", type=Path, default=None,
+                        help="bag directory to create (default: bags/etv_<date-time>)")
+    parser.add_argument("--use-sim-time", action="store_true",
+                        help="stamp log_time with the simulated /clock (lockstep runs)")
+    parser.add_argument("--chunk-size", type=int, default=128 * 1024, metavar="BYTES",
+                        help="MCAP chunk size (default: 131072)")
+    parser.add_argument("--flush-period", type=float, default=0.5, metavar="S",
+                        help="wall-clock seconds between flushes to disk (default: 0.5)")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    from rclpy.utilities import remove_ros_args
+
+    from .entry import run_node
+
+    argv = list(sys.argv if argv is None else [sys.argv[0], *argv])
+    opts = build_parser().parse_args(remove_ros_args(argv)[1:])
+    out = opts.out if opts.out is not None else default_bag_dir()
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        print(f"error: bag directory {str(out)!r} exists and is not empty", file=sys.stderr)
+        return 2
+    return run_node(lambda _args: Recorder(out, use_sim_time=True if opts.use_sim_time else None,
+                                           chunk_size=opts.chunk_size,
+                                           flush_period=opts.flush_period), argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

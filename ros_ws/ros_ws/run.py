@@ -1,0 +1,415 @@
+"""``etv-run``: bring up the suite for a scenario, record it, stop cleanly, summarise.
+
+Modes: ``lockstep`` (simulated time on ``/clock``; deterministic, as fast as the
+CPU allows) and ``realtime`` (wall clock, every node on its own timer).
+Layouts: ``--processes one`` (every node in this process, one executor) and
+``--processes many`` (each node its own process, started from its entry point
+with a generated ``--params-file``, as a user would).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+
+from .env import prepare_ros_env
+from .scenario import NODE_NAMES, Scenario, describe_scenarios, load_scenario
+
+ENTRY_POINTS = {"etv_plant": "etv-plant", "etv_reference": "etv-reference",
+                "etv_observer": "etv-observer", "etv_controller": "etv-controller"}
+START_TIMEOUT = 30.0     # [s] for discovery of every node
+STALL_TIMEOUT = 10.0     # [s] a lockstep tick that takes longer aborts the run
+
+
+class RunError(RuntimeError):
+    """The run could not be completed (a node died, discovery or a tick timed out)."""
+
+
+@dataclass
+class RunResult:
+    """What a run did."""
+
+    bag: Path
+    mode: str
+    processes: str
+    ticks: int
+    sim_time: float
+    wall_time: float
+    recorded: dict = field(default_factory=dict)
+
+    @property
+    def speed(self) -> float:
+        """Simulated seconds per wall second."""
+        return self.sim_time / self.wall_time if self.wall_time > 0 else float("nan")
+
+
+def _designed_gains(scenario: Scenario, out: Path) -> Path | None:
+    """Design the gains once for the run (when the scenario asks) and write them."""
+    if "controller" not in scenario.nodes and "observer" not in scenario.nodes:
+        return None
+    given = (scenario.sections.get("controller", {}).get("gains_file")
+             or scenario.sections.get("observer", {}).get("gains_file"))
+    if given:
+        return Path(given)
+    from etv_controller.pdc_design import design_for_run
+    from .gains import save_gains
+    path = out / "gains.yaml"
+    save_gains(path, design_for_run(scenario.physical(), **scenario.design))
+    return path
+
+
+def node_parameters(scenario: Scenario, gains: Path | None) -> dict[str, dict]:
+    params = scenario.node_parameters()
+    for node in ("etv_observer", "etv_controller"):
+        if node in params and gains is not None:
+            params[node].setdefault("gains_file", str(gains))
+    return params
+
+
+def _to_ros_params(values: dict) -> list:
+    from rclpy.parameter import Parameter
+    return [Parameter(k, value=list(v) if isinstance(v, tuple) else v) for k, v in values.items()]
+
+
+def _node_classes():
+    from etv_plant.node import PlantNode
+    from etv_reference.node import ReferenceNode
+    classes = {"etv_plant": PlantNode, "etv_reference": ReferenceNode}
+    try:
+        from etv_controller.node import ControllerNode
+        from etv_observer.node import ObserverNode
+        classes.update(etv_observer=ObserverNode, etv_controller=ControllerNode)
+    except ImportError:
+        pass
+    return classes
+
+
+class _Progress:
+    """Prints simulated time and speed about once a second (to stderr)."""
+
+    def __init__(self, total: float, enabled: bool):
+        self.total, self.enabled = total, enabled
+        self.t0 = time.monotonic()
+        self.last = self.t0
+
+    def __call__(self, sim: float, force: bool = False) -> None:
+        now = time.monotonic()
+        if not self.enabled or (now - self.last < 1.0 and not force):
+            return
+        self.last = now
+        wall = now - self.t0
+        print(f"\r  {sim:6.2f} / {self.total:.2f} s simulated, "
+              f"{sim / wall if wall > 0 else 0.0:5.2f} x real time", end="", file=sys.stderr,
+              flush=True)
+        if force:
+            print(file=sys.stderr)
+
+
+def _wait_matched(executor, nodes, deadline: float) -> None:
+    """Spin until every publisher of the in-process nodes is matched to all its readers."""
+    wanted = {}
+    for node in nodes:
+        for sub in node.subscriptions:
+            wanted[sub.topic_name] = wanted.get(sub.topic_name, 0) + 1
+    while True:
+        pending = [(node.get_name(), pub.topic_name) for node in nodes for pub in node.publishers
+                   if pub.get_subscription_count() < wanted.get(pub.topic_name, 0)]
+        if not pending:
+            return
+        if time.monotonic() > deadline:
+            raise RunError(f"discovery timed out: {pending[:3]} not matched")
+        executor.spin_once(timeout_sec=0.01)
+
+
+def run_in_process(scenario: Scenario, out: Path, lockstep: bool, domain_id: int,
+                   gains: Path | None, progress: bool = True) -> RunResult:
+    """All nodes in one process and one executor."""
+    import rclpy
+    from rclpy.context import Context
+
+    from .clock_master import ClockMaster
+    from .entry import make_executor
+    from .recorder_node import Recorder
+
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain_id)
+    nodes = []
+    executor = None
+    try:
+        classes = _node_classes()
+        params = node_parameters(scenario, gains)
+        for name, values in params.items():
+            if name not in classes:
+                raise RunError(f"node {name} is not available in this installation")
+            nodes.append(classes[name](context=ctx, lockstep=lockstep,
+                                       parameter_overrides=_to_ros_params(values)))
+        recorder = Recorder(str(out), context=ctx, use_sim_time=lockstep)
+        nodes.append(recorder)
+        executor = make_executor(ctx)
+        for node in nodes:
+            executor.add_node(node)
+        show = _Progress(scenario.duration, progress)
+        if lockstep:
+            master = ClockMaster(scenario.ticks, 1.0 / scenario.rate_hz, context=ctx,
+                                 answer_topic=_answer_topic(scenario))
+            executor.add_node(master)
+            _wait_matched(executor, nodes + [master], time.monotonic() + START_TIMEOUT)
+            t0 = time.monotonic()
+            master.start()
+            last, last_change = -1, time.monotonic()
+            while not master.done:
+                executor.spin_once(timeout_sec=0.1)
+                if master.answered != last:
+                    last, last_change = master.answered, time.monotonic()
+                elif time.monotonic() - last_change > STALL_TIMEOUT:
+                    raise RunError(f"lockstep stalled at tick {master.answered}")
+                show(master.sim_time)
+            ticks = master.answered
+        else:
+            _wait_matched(executor, nodes, time.monotonic() + START_TIMEOUT)
+            t0 = time.monotonic()
+            end = t0 + scenario.duration
+            while time.monotonic() < end:
+                executor.spin_once(timeout_sec=0.005)
+                show(time.monotonic() - t0)
+            ticks = None
+        wall = time.monotonic() - t0
+        published = _published_counts(nodes)
+        _drain(executor, recorder, published)
+        show(scenario.duration if lockstep else wall, force=True)
+        recorder.close()
+        return RunResult(out, "lockstep" if lockstep else "realtime", "one",
+                         ticks if ticks is not None else nodes[0].loop.tick,
+                         scenario.duration if lockstep else wall, wall, dict(recorder.counts))
+    finally:
+        if executor is not None:
+            executor.shutdown()
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+
+
+def _answer_topic(scenario: Scenario) -> str:
+    from . import contract
+    return contract.VOLTAGE if "controller" in scenario.nodes else contract.ANGLE
+
+
+def _published_counts(nodes) -> dict:
+    """Messages each in-process node published per data topic (one per tick)."""
+    out = {}
+    for node in nodes:
+        loop = getattr(node, "loop", None) or getattr(node, "_loop", None)
+        if loop is None:
+            continue
+        for pub in node.publishers:
+            if pub.topic_name.startswith("/etv/"):
+                out[pub.topic_name] = loop.tick
+    return out
+
+
+def _drain(executor, recorder, published: dict, timeout: float = 10.0) -> None:
+    """Spin until the recorder has every message that was published."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if all(recorder.counts.get(t, 0) >= n for t, n in published.items()):
+            return
+        executor.spin_once(timeout_sec=0.01)
+
+
+def _entry(command: str) -> str:
+    local = Path(sys.executable).parent / command
+    return str(local) if local.exists() else command
+
+
+def run_processes(scenario: Scenario, out: Path, lockstep: bool, domain_id: int,
+                  gains: Path | None, progress: bool = True) -> RunResult:
+    """Each node its own process; this process runs the clock master (lockstep)."""
+    import rclpy
+    from rclpy.context import Context
+
+    from . import contract
+    from .clock_master import ClockMaster
+    from .entry import make_executor
+
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
+    param_dir = out / "params"
+    param_dir.mkdir(parents=True, exist_ok=True)
+    procs: list[subprocess.Popen] = []
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain_id)
+    master = None
+    executor = make_executor(ctx)
+    try:
+        mode = ["-p", f"lockstep:={'true' if lockstep else 'false'}"]
+        for name, values in node_parameters(scenario, gains).items():
+            path = param_dir / f"{name}.yaml"
+            clean = {k: list(v) if isinstance(v, tuple) else v for k, v in values.items()}
+            path.write_text(yaml.safe_dump({name: {"ros__parameters": clean}}))
+            procs.append(subprocess.Popen([_entry(ENTRY_POINTS[name]), "--ros-args",
+                                           "--params-file", str(path)] + mode, env=env))
+        rec_cmd = [_entry("etv-record"), "--out", str(out)]
+        if lockstep:
+            rec_cmd.append("--use-sim-time")
+        recorder = subprocess.Popen(rec_cmd, env=env)
+        procs.append(recorder)
+        show = _Progress(scenario.duration, progress)
+        n_nodes = len(scenario.nodes)
+        deadline = time.monotonic() + START_TIMEOUT
+        if lockstep:
+            master = ClockMaster(scenario.ticks, 1.0 / scenario.rate_hz, context=ctx,
+                                 answer_topic=_answer_topic(scenario))
+            executor.add_node(master)
+            # each lockstep node: TickLoop + TimeSource on /clock; the recorder: TimeSource
+            while master.clock_subscribers() < 2 * n_nodes + 1 or \
+                    master.count_publishers(_answer_topic(scenario)) < 1 or \
+                    master.count_subscribers(contract.ANGLE) < 2:
+                _check_alive(procs)
+                if time.monotonic() > deadline:
+                    raise RunError("discovery timed out: not every node came up")
+                executor.spin_once(timeout_sec=0.05)
+            settle = time.monotonic() + 1.0     # let the nodes match each other too
+            while time.monotonic() < settle:
+                executor.spin_once(timeout_sec=0.05)
+            t0 = time.monotonic()
+            master.start()
+            last, last_change = -1, time.monotonic()
+            while not master.done:
+                executor.spin_once(timeout_sec=0.1)
+                if master.answered != last:
+                    last, last_change = master.answered, time.monotonic()
+                else:
+                    _check_alive(procs)
+                    if time.monotonic() - last_change > STALL_TIMEOUT:
+                        raise RunError(f"lockstep stalled at tick {master.answered}")
+                show(master.sim_time)
+            ticks = master.answered
+        else:
+            while master is None and time.monotonic() < deadline:
+                executor.spin_once(timeout_sec=0.05)
+                if executor_node_count(ctx, contract.ANGLE) >= 1:
+                    break
+            t0 = time.monotonic()
+            while time.monotonic() - t0 < scenario.duration:
+                _check_alive(procs)
+                executor.spin_once(timeout_sec=0.05)
+                show(time.monotonic() - t0)
+            ticks = int(scenario.duration * scenario.rate_hz)
+        wall = time.monotonic() - t0
+        show(scenario.duration if lockstep else wall, force=True)
+    finally:
+        _stop(procs)
+        executor.shutdown()
+        if master is not None:
+            master.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+    from .bag_reader import message_counts
+    return RunResult(out, "lockstep" if lockstep else "realtime", "many", ticks,
+                     scenario.duration if lockstep else wall, wall, message_counts(out))
+
+
+def executor_node_count(ctx, topic: str) -> int:
+    """Publishers of ``topic`` seen from a throwaway node in ``ctx``."""
+    import rclpy
+    node = rclpy.create_node("etv_probe", context=ctx)
+    try:
+        return node.count_publishers(topic)
+    finally:
+        node.destroy_node()
+
+
+def _check_alive(procs) -> None:
+    for p in procs:
+        if p.poll() is not None:
+            raise RunError(f"{Path(p.args[0]).name} exited with code {p.returncode}")
+
+
+def _stop(procs, timeout: float = 10.0) -> None:
+    """SIGINT every child (the recorder finalises its bag), then wait, then kill."""
+    for p in procs:
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+    deadline = time.monotonic() + timeout
+    for p in procs:
+        try:
+            p.wait(timeout=max(0.1, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+
+
+def default_out(scenario: Scenario, mode: str) -> Path:
+    return Path("bags") / f"{scenario.name}-{mode}-{time.strftime('%Y%m%d-%H%M%S')}"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="etv-run", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="scenarios (name, or a path to a scenario YAML file):\n" + describe_scenarios()
+        + "\n\nexample: etv-run --scenario paper --mode lockstep --duration 10 --seed 1 "
+          "--out bags/paper")
+    parser.add_argument("--scenario", default="paper", help="scenario name or file (default paper)")
+    parser.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    parser.add_argument("--processes", choices=("one", "many"), default="one",
+                        help="all nodes in this process, or each node its own process")
+    parser.add_argument("--duration", type=float, help="override the scenario's duration [s]")
+    parser.add_argument("--seed", type=int, help="override the scenario's seed")
+    parser.add_argument("--out", type=Path, help="bag directory (default bags/<scenario>-<mode>-<time>)")
+    parser.add_argument("--domain-id", type=int,
+                        default=int(os.environ.get("ROS_DOMAIN_ID", "0") or 0),
+                        help="ROS domain id (default $ROS_DOMAIN_ID or 0)")
+    parser.add_argument("--no-plots", action="store_true", help="do not write PNG figures")
+    parser.add_argument("--quiet", action="store_true", help="no progress line")
+    return parser
+
+
+def run(scenario: Scenario, mode: str = "lockstep", processes: str = "one",
+        out: Path | None = None, domain_id: int = 0, progress: bool = True) -> RunResult:
+    """Run ``scenario`` and record it to ``out``; the Python face of ``etv-run``."""
+    prepare_ros_env()
+    out = Path(out) if out is not None else default_out(scenario, mode)
+    if out.exists() and any(out.iterdir()):
+        raise FileExistsError(f"{out} exists and is not empty; choose another --out")
+    out.mkdir(parents=True, exist_ok=True)
+    gains = _designed_gains(scenario, out)
+    runner = run_in_process if processes == "one" else run_processes
+    return runner(scenario, out, mode == "lockstep", domain_id, gains, progress)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    opts = parser.parse_args(argv)
+    if opts.duration is not None and not opts.duration > 0:
+        parser.error("--duration must be > 0")
+    if opts.seed is not None and opts.seed < 0:
+        parser.error("--seed must be >= 0")
+    if not 0 <= opts.domain_id <= 232:
+        parser.error("--domain-id must be in 0..232")
+    try:
+        scenario = load_scenario(opts.scenario).with_overrides(opts.duration, opts.seed)
+        print(f"etv-run: {scenario.name} ({scenario.description}), {opts.mode}, "
+              f"processes={opts.processes}, {scenario.duration:g} s, seed {scenario.seed}",
+              file=sys.stderr)
+        result = run(scenario, opts.mode, opts.processes, opts.out, opts.domain_id,
+                     progress=not opts.quiet)
+    except KeyboardInterrupt:
+        print("\netv-run: interrupted", file=sys.stderr)
+        return 130
+    except (ValueError, OSError, RunError) as exc:
+        print(f"etv-run: error: {exc}", file=sys.stderr)
+        return 2
+    print(f"bag: {result.bag}  ({result.ticks} ticks, {result.sim_time:.2f} s in "
+          f"{result.wall_time:.2f} s wall, {result.speed:.2f} x real time)")
+    from .summary import summarise
+    print(summarise(result.bag, plots=not opts.no_plots))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
