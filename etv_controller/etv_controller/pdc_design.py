@@ -7,7 +7,7 @@ paper's LMIs the design imposes
 * a decay rate: ``(26) + 2 alpha X < 0`` and ``(27) + 4 alpha X < 0``, so
   ``V = x^T X^-1 x`` decays at least as ``exp(-2 alpha t)``;
 * a state box ``|x_k| <= region_k`` inside the invariant ellipsoid
-  ``x^T X^-1 x <= 1``;
+  ``x^T X^-1 x <= 1``, itself kept within :data:`ELLIPSOID_CAP`;
 * optionally a pole disk ``|lambda| < radius`` (D-stability LMI);
 
 and minimises the peak feedback voltage ``max_i sqrt(K_i X K_i^T)`` over that
@@ -26,14 +26,16 @@ import numpy as np
 from scipy.linalg import block_diag
 
 from etv_plant.errors import DesignError, ParameterError
-from etv_plant.ts_model import (DEFAULT_MARGIN, SOLVE_MARGIN_FACTOR, Certificate, TSModel,
-                                lmi_check, solve_sdp)
+from etv_plant.ts_model import (DEFAULT_MARGIN, DEFAULT_REGION, SOLVE_MARGIN_FACTOR,
+                                Certificate, TSModel, certified_decay, lmi_check, solve_sdp)
 
-DEFAULT_ALPHA = 20.0
+DEFAULT_ALPHA = 10.0
 """Default decay rate [1/s]: the fastest round value that keeps dv-e5 within its 12 V
 supply over :data:`DEFAULT_REGION` (see docs/DESIGN_LMI.md)."""
-DEFAULT_REGION = (math.pi / 2, 80.0)
-"""State box ``|x1 - x_ref| <= pi/2 rad``, ``|x2| <= 80 rad/s`` (the paper's region)."""
+ELLIPSOID_CAP = 100.0
+"""``X <= ELLIPSOID_CAP S^2``: the invariant ellipsoid stays within 10 boxes per axis.
+Without a cap the minimum-peak ellipsoid degenerates into a slab and the SDP is
+ill-posed (the optimum is not attained)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -104,7 +106,8 @@ def _check_inputs(alpha, region, u_max, radius, margin):
     if u_max not in (None, "auto") and not (
             isinstance(u_max, (int, float)) and math.isfinite(u_max) and u_max > 0.0):
         raise ParameterError(f"u_max must be None, 'auto' or a value > 0, got {u_max!r}")
-    if radius is not None and not (math.isfinite(radius) and radius > alpha):
+    if radius is not None and not (isinstance(radius, (int, float)) and math.isfinite(radius)
+                                   and radius > alpha):
         raise ParameterError(f"radius must be None or finite and > alpha, got {radius!r}")
     if not (math.isfinite(margin) and margin > 0.0):
         raise ParameterError(f"margin must be > 0, got {margin!r}")
@@ -151,15 +154,6 @@ def verify_pdc(model: TSModel, K, X, alpha: float, region=DEFAULT_REGION,
     return Certificate(tuple(checks))
 
 
-def certified_decay(A_cl, X) -> float:
-    """The decay rate ``min_k -lambda_max(X^-1/2 (A_k X + X A_k^T) X^-1/2) / 2`` over the
-    closed-loop matrices ``A_k`` (local ones and the pair averages of (27))."""
-    w, U = np.linalg.eigh(X)
-    Xmh = U @ np.diag(w ** -0.5) @ U.T
-    return float(min(-np.linalg.eigvalsh(Xmh @ (a @ X + X @ a.T) @ Xmh).max() / 2
-                     for a in A_cl))
-
-
 def design_pdc(model: TSModel, alpha: float = DEFAULT_ALPHA, region=DEFAULT_REGION,
                u_max: float | str | None = "auto", radius: float | None = None,
                margin: float = DEFAULT_MARGIN) -> PDCDesign:
@@ -180,7 +174,7 @@ def design_pdc(model: TSModel, alpha: float = DEFAULT_ALPHA, region=DEFAULT_REGI
                 f"peak-voltage bound: holding the plate in [{model.params.theta_min:g}, "
                 f"{model.params.theta_max:g}] rad needs up to {hold_voltage(model):.3g} V, more "
                 f"than the {model.params.v_supply:g} V supply, so no feedback budget is left "
-                f"(design with u_max=None to drop the bound)")
+                f"(drop the bound with u_max=None, --u-max none)")
         u_max = budget
     n, m = model.A.shape[1], model.B.shape[2]
     S = np.diag(region)
@@ -196,7 +190,7 @@ def design_pdc(model: TSModel, alpha: float = DEFAULT_ALPHA, region=DEFAULT_REGI
     def he(Z):
         return Z + Z.T
 
-    cons = [Xs >> eps * np.eye(n)]
+    cons = [Xs >> eps * np.eye(n), Xs << ELLIPSOID_CAP * np.eye(n)]
     for g in Ms:
         cons.append(he(At[g] @ Xs - Bt[g] @ Ms[g]) + 2 * alpha * Xs << -eps * np.eye(n))
         cons.append(cp.bmat([[Xs, Ms[g].T], [Ms[g], gamma * np.eye(m)]]) >> 0)
@@ -216,7 +210,9 @@ def design_pdc(model: TSModel, alpha: float = DEFAULT_ALPHA, region=DEFAULT_REGI
         cons.append(cp.bmat([[np.ones((1, 1)), v[None, :]], [v[:, None], Xs]])
                     >> eps * np.eye(n + 1))
     what = (f"PDC LMIs (26)-(27) with decay rate alpha={alpha:g}"
-            + (f" and pole disk radius {radius:g}" if radius is not None else ""))
+            + (f", pole disk radius {radius:g}" if radius is not None else "")
+            + f" and the state box {np.round(region, 4).tolist()} in an invariant ellipsoid"
+            f" within {math.sqrt(ELLIPSOID_CAP):g} boxes")
     elapsed = solve_sdp(cp.Problem(cp.Minimize(gamma), cons), what)
     X = S @ Xs.value @ S
     X = 0.5 * (X + X.T)
@@ -224,19 +220,19 @@ def design_pdc(model: TSModel, alpha: float = DEFAULT_ALPHA, region=DEFAULT_REGI
     peak = float(max(math.sqrt(max(np.linalg.eigvalsh(k @ X @ k.T).max(), 0.0)) for k in K))
     if u_max is not None and peak > u_max:
         raise DesignError(
-            f"peak-voltage bound: the smallest peak |K x| over the state box "
-            f"|x| <= {list(region)} that achieves decay rate alpha={alpha:g} is {peak:.3g} V "
-            f"> u_max = {u_max:.3g} V (lower alpha, shrink the region or raise u_max)")
+            f"peak-voltage bound: the smallest peak |K x| on an invariant ellipsoid holding "
+            f"the state box |x| <= {[round(v, 4) for v in region]} at decay rate "
+            f"alpha={alpha:g} is {peak:.3g} V > u_max = {u_max:.3g} V "
+            f"(lower alpha, shrink the region or raise u_max)")
     cert = verify_pdc(model, K, X, alpha, region, u_max, radius, margin)
     if not cert.passed:
-        bad = cert.worst
-        raise DesignError(f"PDC certificate failed: {bad.name} has largest eigenvalue "
-                          f"{bad.max_eig_normalised:.3g} (normalised), not <= -{margin:g}")
+        raise DesignError(cert.failure_message("PDC"))
     A_cl = [model.A[i] - model.B[i] @ K[i] for i in range(model.rules)]
     pairs = [0.5 * (model.A[i] + model.A[j] - model.B[i] @ K[j] - model.B[j] @ K[i])
              for i in range(model.rules) for j in range(i + 1, model.rules)]
     return PDCDesign(K=K, X=X, alpha=float(alpha), region=region,
                      u_max=None if u_max is None else float(u_max), radius=radius,
-                     peak_voltage=peak, decay_rate=certified_decay(A_cl + pairs, X),
+                     peak_voltage=peak,
+                     decay_rate=certified_decay(A_cl + pairs, np.linalg.inv(X)),
                      closed_loop_eigs=np.array([np.linalg.eigvals(a) for a in A_cl]),
                      imposed_27=tuple(imposed), certificate=cert, solve_time=elapsed)

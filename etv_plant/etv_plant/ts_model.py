@@ -17,11 +17,12 @@ the paper variant has ``x_eq = 0`` and ``f_i = 0``.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import ParameterError
+from .errors import DesignError, ParameterError
 from .parameters import PhysicalParams, ReducedParams
 
 VARIANTS = ("paper", "offset")
@@ -32,6 +33,10 @@ DEFAULT_D = (1e3, 1e3)
 """The paper's unknown-input direction ``D_i = 1e3 [1; 1]``."""
 C_ANGLE = ((1.0, 0.0),)
 """Only the plate angle is measured."""
+DEFAULT_REGION = (math.pi / 2, 30.0)
+"""State box ``|x1 - x_ref| <= pi/2 rad`` (a full-range step), ``|x2| <= 30 rad/s``
+(about the dv-e5 no-load speed at 12 V, ``12 b / |av| = 28.7 rad/s``; the paper's
+80 rad/s cannot be reached). The designs normalise states by it."""
 
 
 def _frozen(a) -> np.ndarray:
@@ -178,7 +183,7 @@ def reduced_rhs(params: PhysicalParams | ReducedParams, x, u, d=0.0, D=DEFAULT_D
 DEFAULT_MARGIN = 1e-6
 """Certificate margin: every LMI matrix, in box-normalised coordinates, must have
 its largest eigenvalue <= -margin."""
-SOLVE_MARGIN_FACTOR = 100.0
+SOLVE_MARGIN_FACTOR = 1000.0
 """The solver is asked for ``SOLVE_MARGIN_FACTOR * margin``, so that its tolerances
 cannot make a returned point fail the check."""
 
@@ -214,22 +219,58 @@ def lmi_check(name: str, M, T, margin: float) -> LmiCheck:
 
 
 @dataclass(frozen=True)
-class Certificate:
-    """Every inequality of a design with its recomputed largest eigenvalue."""
+class EqualityCheck:
+    """A structural equality (e.g. ``E C D = -D``): relative residual and its tolerance."""
 
-    checks: tuple[LmiCheck, ...]
+    name: str
+    residual: float
+    tol: float = 1e-9
 
     @property
     def passed(self) -> bool:
-        return all(c.passed for c in self.checks)
+        return bool(self.residual <= self.tol)
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """Every inequality of a design with its recomputed largest eigenvalue,
+    and the equalities the design relies on."""
+
+    checks: tuple[LmiCheck, ...]
+    equalities: tuple[EqualityCheck, ...] = ()
+
+    @property
+    def passed(self) -> bool:
+        return all(c.passed for c in self.checks) and all(e.passed for e in self.equalities)
 
     @property
     def worst(self) -> LmiCheck:
         """The check closest to (or furthest beyond) violation."""
         return max(self.checks, key=lambda c: c.max_eig_normalised)
 
-    def failures(self) -> list[LmiCheck]:
-        return [c for c in self.checks if not c.passed]
+    def failures(self) -> list[LmiCheck | EqualityCheck]:
+        return [c for c in self.equalities + self.checks if not c.passed]
+
+    def failure_message(self, what: str) -> str:
+        """One line naming the first violated relation (for :class:`DesignError`)."""
+        bad = self.failures()[0]
+        if isinstance(bad, EqualityCheck):
+            return (f"{what} certificate failed: {bad.name} has residual "
+                    f"{bad.residual:.3g} > {bad.tol:g}")
+        return (f"{what} certificate failed: {bad.name} has largest eigenvalue "
+                f"{bad.max_eig_normalised:.3g} (normalised), not <= -{bad.margin:g}")
+
+
+def certified_decay(A_list, P) -> float:
+    """Decay rate of ``sqrt(x^T P x)`` proven for ``x' = A_k x``, every ``k``:
+    ``min_k -lambda_max(P^-1/2 (A_k^T P + P A_k) P^-1/2) / 2``."""
+    w, Q = np.linalg.eigh(np.asarray(P, dtype=float))
+    Pmh = Q @ np.diag(w ** -0.5) @ Q.T
+    return float(min(-np.linalg.eigvalsh(Pmh @ (a.T @ P + P @ a) @ Pmh).max() / 2
+                     for a in A_list))
+
+
+CLARABEL_SETTINGS = {"tol_gap_abs": 1e-9, "tol_gap_rel": 1e-9, "tol_feas": 1e-9}
 
 
 def solve_sdp(problem, what: str) -> float:
@@ -238,22 +279,17 @@ def solve_sdp(problem, what: str) -> float:
     Raises :class:`DesignError` when Clarabel reports anything but an optimal
     point. The status is never trusted alone: callers re-check every LMI.
     """
-    import time
-
     import cvxpy as cp
 
-    from .errors import DesignError
     t0 = time.perf_counter()
     try:
-        problem.solve(solver=cp.CLARABEL)
+        problem.solve(solver=cp.CLARABEL, **CLARABEL_SETTINGS)
     except cp.error.SolverError as exc:
         raise DesignError(f"{what}: solver failed ({exc})") from None
     elapsed = time.perf_counter() - t0
-    if problem.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
+    if problem.status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
         raise DesignError(f"{what}: infeasible (Clarabel status: {problem.status})")
+    if problem.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
+        raise DesignError(f"{what}: no solution (Clarabel status: {problem.status})")
     return elapsed
 
-
-def sym_block(blocks) -> np.ndarray:
-    """``np.block`` for numeric LMI matrices (kept beside the cvxpy ``bmat`` forms)."""
-    return np.block([[np.asarray(b, dtype=float) for b in row] for row in blocks])

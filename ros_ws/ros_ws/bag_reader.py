@@ -192,7 +192,8 @@ def read_bag(path, allow_empty: bool = False, decode_all: bool = True) -> Bag:
         if values is None and (decode_all or entry["type"] == FLOAT64):
             decoder = factory.decoder_for(entry["channel"].message_encoding, entry["schema"])
             if decoder is None:
-                raise BagReadError(f"cannot decode topic {name!r} ({entry['type'] or 'no schema'})")
+                kind = entry["type"] or "no schema"
+                raise BagReadError(f"cannot decode topic {name!r} ({kind})")
             messages = [decoder(d) for d in datas]
             if entry["type"] == FLOAT64:
                 values, messages = np.array([m.data for m in messages], dtype=float), []
@@ -202,3 +203,9 @@ def read_bag(path, allow_empty: bool = False, decode_all: bool = True) -> Bag:
         state = "" if complete else " (file truncated before its first complete chunk)"
         raise BagReadError(f"bag {str(path)!r} holds no messages{state}")
     return bag
+
+
+def message_counts(path) -> dict[str, int]:
+    """Messages per topic in a bag (empty or not closed: what is readable)."""
+    bag = read_bag(path, allow_empty=True, decode_all=False)
+    return {name: data.count for name, data in bag.topics.items()}

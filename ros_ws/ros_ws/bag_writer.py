@@ -132,7 +132,7 @@ def yaml_dump(value) -> str:
 
 
 def dump_qos_profiles(profiles: Sequence[QosProfile]) -> str:
-    """The channel's ``offered_qos_profiles`` string (rosbag2's ``serialize_rclcpp_qos_vector``)."""
+    """The channel's ``offered_qos_profiles`` string (``serialize_rclcpp_qos_vector``)."""
     return yaml_dump(list(profiles)) if profiles else "[]"
 
 
@@ -179,7 +179,7 @@ def _msg_dependencies(text: str, package: str) -> list[str]:
 
 
 def message_definition(type_name: str) -> str:
-    """The ``ros2msg`` full text of ``type_name``, as rosbag2's LocalMessageDefinitionSource builds it."""
+    """The ``ros2msg`` full text of ``type_name`` (rosbag2's LocalMessageDefinitionSource)."""
     seen: set[str] = set()
 
     def append(name: str, depth: int) -> str:
@@ -207,6 +207,20 @@ def type_description_hash(type_name: str) -> str:
 
 # --- the writer ---
 
+def bag_dir_problem(path: Path) -> str | None:
+    """Why ``path`` cannot receive a new bag (it is a file, or already holds a bag), or None.
+
+    Other files (a run's parameter files, say) may already be there.
+    """
+    if not path.exists():
+        return None
+    if not path.is_dir():
+        return f"bag directory {str(path)!r} is a file"
+    if (path / "metadata.yaml").exists() or any(path.glob("*.mcap")):
+        return f"bag directory {str(path)!r} already holds a bag"
+    return None
+
+
 @dataclass
 class _Topic:
     name: str
@@ -222,8 +236,8 @@ class Rosbag2McapWriter:
 
     ``topics`` maps topic name -> ``(type_name, qos_profiles)``, where
     ``qos_profiles`` is a list of :func:`qos_profile` dicts (one per publisher,
-    as rosbag2 records the offers it saw). The directory must not exist or be
-    empty. Not thread-safe: call from one thread.
+    as rosbag2 records the offers it saw). The directory may exist but must not
+    hold a bag already. Not thread-safe: call from one thread.
     """
 
     def __init__(self, bag_dir: str | os.PathLike,
@@ -235,8 +249,9 @@ class Rosbag2McapWriter:
         if not flush_period > 0.0:
             raise BagWriteError(f"flush_period must be > 0, got {flush_period!r}")
         self.path = Path(bag_dir)
-        if self.path.exists() and (not self.path.is_dir() or any(self.path.iterdir())):
-            raise BagWriteError(f"bag directory {str(self.path)!r} exists and is not empty")
+        problem = bag_dir_problem(self.path)
+        if problem:
+            raise BagWriteError(problem)
         if not topics:
             raise BagWriteError("a bag needs at least one topic")
         self.custom_data = {str(k): str(v) for k, v in (custom_data or {}).items()}

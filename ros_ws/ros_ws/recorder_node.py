@@ -9,7 +9,10 @@ contract QoS. Per message:
 * ``publish_time`` = the middleware's source timestamp: the publisher's system
   (wall) clock at ``publish()``, whatever ``use_sim_time`` says.
 
-The bag's ``custom_data`` names both clocks. A callback drains every message
+The bag's ``custom_data`` names both clocks (``log_time_clock``: ``ros_time_sim``
+or ``system``; ``publish_time_clock``: ``system``) and, at close, the messages
+missing from each data topic's publisher sequence numbers (``lost_messages``,
+JSON). A callback drains every message
 waiting on its subscription, so the recorder keeps up with 11 topics at 1 kHz.
 Stopping with SIGINT/SIGTERM (or :meth:`Recorder.close`) finalises the bag; a
 recorder killed outright leaves everything up to the last flush readable.
@@ -19,6 +22,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import inspect
+import json
 import sys
 import time
 from pathlib import Path
@@ -29,7 +33,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from . import contract
-from .bag_writer import Rosbag2McapWriter, qos_profile
+from .bag_writer import Rosbag2McapWriter, bag_dir_problem, qos_profile
 
 
 _WITH_INFO = inspect.Signature([
@@ -42,10 +46,20 @@ def _message_class(type_name: str):
     return getattr(importlib.import_module(f"{pkg}.{ns}"), name)
 
 
-def contract_qos_profiles() -> list[dict]:
-    """The offered QoS recorded for every topic: the contract profile, one publisher's worth."""
-    q = contract.QOS
-    return [qos_profile(q.history, q.depth, q.reliability, q.durability)]
+def subscription_qos(topic: str):
+    """The contract QoS of ``topic`` (``/clock`` has its own)."""
+    return contract.clock_qos() if topic == contract.CLOCK_TOPIC else contract.topic_qos()
+
+
+def offered_qos(profile) -> list[dict]:
+    """The offers recorded for a topic: the contract profile, as one publisher's offer.
+
+    rosbag2 would record one entry per publisher as the graph reports it; every
+    publisher of the suite offers the contract profile. Deadline, lifespan and
+    liveliness are the rclpy defaults (infinite, automatic).
+    """
+    return [qos_profile(profile.history.name.lower(), profile.depth,
+                        profile.reliability.name.lower(), profile.durability.name.lower())]
 
 
 def default_bag_dir(root: str = "bags") -> Path:
@@ -56,7 +70,9 @@ def default_bag_dir(root: str = "bags") -> Path:
 class Recorder(Node):
     """Records ``topics`` (default: ``contract.TOPIC_TYPES``) into the bag directory ``out_dir``.
 
-    ``use_sim_time=None`` leaves the parameter to the ROS arguments. Counts of
+    ``use_sim_time=None`` leaves the parameter to the ROS arguments.
+    ``custom_data`` is added to the bag's custom_data (strings; e.g. the
+    bring-up's ``loop_rate_hz``, which ``etv-bag`` uses for lockstep time). Counts of
     recorded messages are in :attr:`counts` (also :meth:`recorded`); gaps seen
     in the publishers' sequence numbers on single-publisher topics (every data
     topic) are in :attr:`lost`.
@@ -64,7 +80,8 @@ class Recorder(Node):
 
     def __init__(self, out_dir, *, topics: Mapping[str, str] | None = None, context=None,
                  use_sim_time: bool | None = None, node_name: str = "etv_recorder",
-                 chunk_size: int = 128 * 1024, flush_period: float = 0.5):
+                 chunk_size: int = 128 * 1024, flush_period: float = 0.5,
+                 custom_data: Mapping[str, str] | None = None):
         overrides = [] if use_sim_time is None else [Parameter("use_sim_time",
                                                                value=bool(use_sim_time))]
         super().__init__(node_name, context=context, parameter_overrides=overrides)
@@ -73,26 +90,23 @@ class Recorder(Node):
         custom = {
             "log_time_clock": "ros_time_sim" if sim else "system",
             "publish_time_clock": "system",
-            "loop_rate_hz": repr(contract.LOOP_RATE_HZ),
             "recorder": "etv-record",
+            **{str(k): str(v) for k, v in (custom_data or {}).items()},
         }
-        qos = contract_qos_profiles()
-        self._writer = Rosbag2McapWriter(out_dir, {t: (ty, qos) for t, ty in self.topics.items()},
+        self._writer = Rosbag2McapWriter(out_dir, {t: (ty, offered_qos(subscription_qos(t)))
+                                                   for t, ty in self.topics.items()},
                                          chunk_size=chunk_size, flush_period=flush_period,
                                          custom_data=custom)
         self.bag_dir = self._writer.path
         self.counts: dict[str, int] = {t: 0 for t in self.topics}
         self.lost: dict[str, int] = {t: 0 for t in self.topics}
-        self._single_publisher = set(contract.DATA_TOPICS)
+        self._single_publisher = set(contract.DATA_TOPICS) | {contract.CLOCK_TOPIC}
         self._last_seq: dict[str, int] = {}
-        self._subs = {}
         for topic, type_name in self.topics.items():
             holder: list = []
-            sub = self.create_subscription(_message_class(type_name), topic,
-                                           self._make_callback(topic, holder),
-                                           contract.topic_qos(), raw=True)
-            holder.append(sub)
-            self._subs[topic] = sub
+            holder.append(self.create_subscription(_message_class(type_name), topic,
+                                                   self._make_callback(topic, holder),
+                                                   subscription_qos(topic), raw=True))
         self._flush_timer = self.create_timer(flush_period, self._writer.flush,
                                               clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"recording {len(self.topics)} topics into {self.bag_dir}")
@@ -141,9 +155,11 @@ class Recorder(Node):
     def close(self) -> None:
         """Finalise the bag (summary, footer, final metadata.yaml). Idempotent."""
         if not self._writer.closed:
-            self._writer.custom_data["lost_messages"] = repr(sum(self.lost.values()))
+            self._writer.custom_data["lost_messages"] = json.dumps(
+                {t: self.lost[t] for t in self.topics if t in self._single_publisher})
             self._writer.close()
-            self.get_logger().info(f"bag {self.bag_dir} closed: {self.recorded()} messages")
+            if self.context.ok():
+                self.get_logger().info(f"bag {self.bag_dir} closed: {self.recorded()} messages")
 
     def destroy_node(self):
         self.close()
@@ -157,6 +173,8 @@ def build_parser() -> argparse.ArgumentParser:
                     "(DIR/metadata.yaml + DIR/<name>_0.mcap). Stop with Ctrl-C or SIGTERM.")
     parser.add_argument("--out", metavar="DIR", type=Path, default=None,
                         help="bag directory to create (default: bags/etv_<date-time>)")
+    parser.add_argument("--clock", action="store_true",
+                        help=f"also record {contract.CLOCK_TOPIC} ({contract.CLOCK})")
     parser.add_argument("--use-sim-time", action="store_true",
                         help="stamp log_time with the simulated /clock (lockstep runs)")
     parser.add_argument("--chunk-size", type=int, default=128 * 1024, metavar="BYTES",
@@ -174,10 +192,14 @@ def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv if argv is None else [sys.argv[0], *argv])
     opts = build_parser().parse_args(remove_ros_args(argv)[1:])
     out = opts.out if opts.out is not None else default_bag_dir()
-    if out.exists() and (not out.is_dir() or any(out.iterdir())):
-        print(f"error: bag directory {str(out)!r} exists and is not empty", file=sys.stderr)
+    problem = bag_dir_problem(out)
+    if problem:
+        print(f"error: {problem}", file=sys.stderr)
         return 2
-    return run_node(lambda _args: Recorder(out, use_sim_time=True if opts.use_sim_time else None,
+    topics = {**contract.TOPIC_TYPES, **({contract.CLOCK_TOPIC: contract.CLOCK}
+                                         if opts.clock else {})}
+    return run_node(lambda _args: Recorder(out, topics=topics,
+                                           use_sim_time=True if opts.use_sim_time else None,
                                            chunk_size=opts.chunk_size,
                                            flush_period=opts.flush_period), argv)
 
