@@ -246,3 +246,6 @@ def test_errors(tmp_path):
     with Rosbag2McapWriter(tmp_path / "ok", TOPICS) as writer:
         with pytest.raises(BagWriteError, match="not declared"):
             writer.add_message("/undeclared", b"", 0, 0)
+    writer.flush()                      # no-op once closed
+    with pytest.raises(BagWriteError, match="closed"):
+        writer.add_message(contract.ANGLE, b"", 0, 0)

@@ -14,9 +14,10 @@ metadata, a ``rosbag2`` metadata record with key ``serialized_metadata``
 chunks, message indexes, chunk indexes and statistics.
 
 Crash behaviour: ``metadata.yaml`` is written (provisionally) at open and
-rewritten at close. Chunks are flushed to disk every ``flush_period`` seconds
-of wall time and whenever they reach ``chunk_size``, so a writer killed
-outright leaves a file whose complete chunks can be read sequentially (see
+rewritten at close. A chunk goes to disk when it reaches ``chunk_size``, on
+:meth:`flush`, and with the first message written ``flush_period`` seconds
+(wall time) after the previous flush, so a writer killed outright leaves a
+file whose complete chunks can be read sequentially (see
 :mod:`ros_ws.bag_reader`); only :meth:`close` writes the summary and footer.
 
 Timestamps: ``log_time`` and ``publish_time`` are whatever the caller passes
@@ -288,6 +289,8 @@ class Rosbag2McapWriter:
 
     def add_message(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int) -> None:
         """Append one CDR-serialised message (``sequence`` 0, as rosbag2 writes)."""
+        if self.closed:
+            raise BagWriteError(f"bag {str(self.path)!r} is closed")
         entry = self._channel_of.get(topic)
         if entry is None:
             raise BagWriteError(f"topic {topic!r} was not declared when the bag was opened")
@@ -304,8 +307,12 @@ class Rosbag2McapWriter:
             self._writer.flush()
 
     def flush(self) -> None:
-        """Close the chunk in progress and push everything written so far to the OS."""
-        self._writer.flush()
+        """Close the chunk in progress and push everything written so far to the OS.
+
+        A no-op once the bag is closed.
+        """
+        if not self.closed:
+            self._writer.flush()
 
     def close(self) -> None:
         """Finish the MCAP file (summary, footer) and write the final metadata.yaml."""

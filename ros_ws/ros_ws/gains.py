@@ -72,6 +72,10 @@ class Gains:
     def membership_functions(self) -> Membership:
         return Membership(self.membership, self.membership_width)
 
+    def reduced_params(self) -> ReducedParams:
+        """The reduced coefficients of the parameter set the gains were designed for."""
+        return load_parameter_set(self.params).reduced()
+
 
 @dataclass(frozen=True, eq=False)
 class Design:

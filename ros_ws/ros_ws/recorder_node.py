@@ -12,9 +12,8 @@ contract QoS. Per message:
 The bag's ``custom_data`` names both clocks (``log_time_clock``: ``ros_time_sim``
 or ``system``; ``publish_time_clock``: ``system``) and, at close, the messages
 missing from each data topic's publisher sequence numbers (``lost_messages``,
-JSON). A callback drains every message
-waiting on its subscription, so the recorder keeps up with 11 topics at 1 kHz.
-Stopping with SIGINT/SIGTERM (or :meth:`Recorder.close`) finalises the bag; a
+JSON). A callback drains every message waiting on its subscription, so the
+recorder keeps up with 11 topics at 1 kHz. Stopping with SIGINT/SIGTERM (or :meth:`Recorder.close`) finalises the bag; a
 recorder killed outright leaves everything up to the last flush readable.
 """
 from __future__ import annotations
@@ -107,7 +106,7 @@ class Recorder(Node):
             holder.append(self.create_subscription(_message_class(type_name), topic,
                                                    self._make_callback(topic, holder),
                                                    subscription_qos(topic), raw=True))
-        self._flush_timer = self.create_timer(flush_period, self._writer.flush,
+        self._flush_timer = self.create_timer(flush_period, self.flush,
                                               clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"recording {len(self.topics)} topics into {self.bag_dir}")
 
@@ -149,12 +148,13 @@ class Recorder(Node):
         return self.counts[topic] if topic is not None else sum(self.counts.values())
 
     def flush(self) -> None:
-        """Push everything recorded so far to disk."""
+        """Push everything recorded so far to disk (no-op once closed)."""
         self._writer.flush()
 
     def close(self) -> None:
         """Finalise the bag (summary, footer, final metadata.yaml). Idempotent."""
         if not self._writer.closed:
+            self._flush_timer.cancel()
             self._writer.custom_data["lost_messages"] = json.dumps(
                 {t: self.lost[t] for t in self.topics if t in self._single_publisher})
             self._writer.close()

@@ -1,0 +1,104 @@
+"""The PDC controller core: ``update(dt, x_hat, y_d) -> u``.
+
+Strategies:
+
+* ``tracking`` (default): ``u = sat( -sum h_i K_i (x_hat - x_ref) + u_ff + z )``
+  with ``x_ref = (y_d, 0)``; ``u_ff`` cancels the model's spring and the rule
+  offsets (preload, friction) at the reference, ``u_ff = -(a21 (y_d - x10) +
+  sum h_i f_i,2) / b``, with the weights taken at ``(y_d, x_hat_2)``;
+  ``z`` is integral action on ``y_d - x_hat_1`` with conditional integration
+  (only inside ``integral_zone`` and while unsaturated: anti-windup).
+  See ``docs/CONTROL.md`` for the derivation from (12), (20) and (21).
+* ``paper``: the paper's law (20), ``u = -sum h_i (K_i x_hat + y_d)``, kept so
+  users can see that it does not make the angle follow ``y_d``.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from etv_plant.errors import ParameterError
+
+STRATEGIES = ("tracking", "paper")
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Tuning of the PDC core beyond the LMI gains."""
+
+    strategy: str = "tracking"
+    ki: float = 3000.0            # integral gain [V/(rad s)]
+    integral_zone: float = 0.05   # |y_d - x_hat_1| below which the integrator runs [rad]
+    v_supply: float = 12.0        # saturation [V]
+
+    def __post_init__(self):
+        if self.strategy not in STRATEGIES:
+            raise ParameterError(f"strategy must be one of {', '.join(STRATEGIES)}, "
+                                 f"got {self.strategy!r}")
+        for name in ("ki", "integral_zone", "v_supply"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
+                    or v < 0:
+                raise ParameterError(f"{name} must be a finite number >= 0, got {v!r}")
+        if self.v_supply <= 0:
+            raise ParameterError("v_supply must be > 0")
+
+
+class PDCController:
+    """Estimated-state feedback blended by the T-S weights, eq. (21)."""
+
+    def __init__(self, gains, config: ControllerConfig = ControllerConfig()):
+        if config.strategy == "tracking" and gains.variant != "offset":
+            raise ParameterError("the tracking strategy needs gains designed on the 'offset' "
+                                 f"model (got {gains.variant!r}); use strategy 'paper'")
+        self.gains = gains
+        self.config = config
+        self._membership = gains.membership_functions()
+        self._K = np.asarray(gains.K, dtype=float)[:, 0, :]          # (r, n)
+        self._x10 = gains.reduced_params().x10
+        self._a21 = float(gains.A[0, 1, 0])
+        self._b = float(gains.B[0, 1, 0])
+        self._f2 = np.asarray(gains.offsets, dtype=float)[:, 1]      # (r,)
+        self.z = 0.0
+        self.u = 0.0
+        self.rejected = 0
+
+    def _weights(self, x1: float, x2: float) -> np.ndarray:
+        return self._membership.weights(np.array([x1 - self._x10, x2]))
+
+    def reset(self) -> None:
+        self.z = 0.0
+        self.u = 0.0
+
+    def update(self, dt: float, x_hat, y_d: float) -> float:
+        """The voltage command for this tick; holds on ``dt == 0`` only the integrator.
+
+        A negative or non-finite ``dt`` raises; a non-finite estimate or
+        reference is rejected (counted) and the last command is held.
+        """
+        if not math.isfinite(dt) or dt < 0.0:
+            raise ValueError(f"dt must be finite and >= 0, got {dt!r}")
+        x1, x2 = float(x_hat[0]), float(x_hat[1])
+        if not (math.isfinite(x1) and math.isfinite(x2) and math.isfinite(y_d)):
+            self.rejected += 1
+            return self.u
+        vs = self.config.v_supply
+        if self.config.strategy == "paper":
+            h = self._weights(x1, x2)
+            u = -(h @ (self._K @ np.array([x1, x2])) + y_d)
+            self.u = min(max(float(u), -vs), vs)
+            return self.u
+        h = self._weights(x1, x2)
+        u_fb = -float(h @ (self._K @ np.array([x1 - y_d, x2])))
+        h_ref = self._weights(y_d, x2)
+        u_ff = -(self._a21 * (y_d - self._x10) + float(h_ref @ self._f2)) / self._b
+        u = u_fb + u_ff + self.z
+        e = y_d - x1
+        if abs(e) < self.config.integral_zone and abs(u) < vs:
+            self.z += self.config.ki * e * dt
+        elif abs(e) >= self.config.integral_zone:
+            self.z = 0.0
+        self.u = min(max(u, -vs), vs)
+        return self.u

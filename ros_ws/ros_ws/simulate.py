@@ -1,0 +1,67 @@
+"""The closed loop on the pure cores, without ROS: the same tick order as lockstep.
+
+Tick ``k``: the plant integrates over the last period with the command of tick
+``k - 1`` and reports ``y_k``; the reference gives ``y_d,k``; the observer
+updates with ``y_k`` and ``u_{k-1}``; the controller computes ``u_k``. The
+lockstep node suite runs exactly this order, so the two agree to the bit.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from etv_controller.pdc import ControllerConfig, PDCController
+from etv_observer.nuio import NUIO
+from etv_plant.plant import Disturbances, Sensor, ThrottlePlant
+from etv_reference.profiles import Reference, ReferenceConfig
+
+from . import contract
+from .scenario import Scenario
+
+
+def _prefixed(values: dict, prefix: str) -> dict:
+    return {k[len(prefix):]: v for k, v in values.items() if k.startswith(prefix)}
+
+
+def _fields(cls, values: dict) -> dict:
+    names = set(cls.__dataclass_fields__)
+    return {k: v for k, v in values.items() if k in names}
+
+
+def build_cores(scenario: Scenario, gains):
+    """Plant, reference, observer and controller cores configured by ``scenario``."""
+    params = scenario.node_parameters()
+    plant_p = params["etv_plant"]
+    plant = ThrottlePlant(scenario.physical(),
+                          Disturbances(**_prefixed(plant_p, "disturbance.")),
+                          Sensor(**_prefixed(plant_p, "sensor.")),
+                          theta_init=plant_p.get("theta_init"))
+    reference = Reference(ReferenceConfig(**_fields(ReferenceConfig,
+                                                    params.get("etv_reference", {}))))
+    observer = NUIO(gains)
+    controller = PDCController(gains, ControllerConfig(
+        **_fields(ControllerConfig, params.get("etv_controller", {}))))
+    return plant, reference, observer, controller
+
+
+def simulate(scenario: Scenario, gains) -> dict[str, np.ndarray]:
+    """Run ``scenario`` on the cores; one array per contract topic, one value per tick."""
+    plant, reference, observer, controller = build_cores(scenario, gains)
+    dt = 1.0 / scenario.rate_hz
+    n = scenario.ticks
+    topics = (contract.ANGLE,) + contract.TRUTH_TOPICS + (
+        contract.REFERENCE, contract.ESTIMATE_ANGLE, contract.ESTIMATE_VELOCITY, contract.VOLTAGE)
+    out = {t: np.empty(n) for t in topics}
+    u = 0.0
+    for k in range(n):
+        step = dt if k > 0 else 0.0
+        plant.step(step, u)
+        s = plant.sample()
+        y_d, _ = reference.value(k * dt)
+        x_hat = observer.update(step, s.angle_measured, u)
+        u = controller.update(step, x_hat, y_d)
+        for topic, value in zip(topics, (s.angle_measured, s.theta, s.omega, s.current,
+                                         s.voltage_applied, s.disturbance, y_d, x_hat[0],
+                                         x_hat[1], u)):
+            out[topic][k] = value
+    out["t"] = np.arange(n) * dt
+    return out
