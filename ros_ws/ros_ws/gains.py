@@ -350,3 +350,17 @@ def gains_from_mapping(params: dict, source: str = "parameters") -> Gains:
     return Gains(variant=values["model.variant"], params=str(values.get("model.params", "")),
                  membership=membership.kind, membership_width=membership.width, **kw)
 
+
+
+LOOP_DESIGN = {"variant": "offset", "alpha": 150.0, "region": (0.01, 1.0), "beta": 40.0}
+"""The design the node suite runs by default. The global design (``design()``'s
+defaults, alpha = 10 over a full pi/2 step without saturation) is certified but
+slow; the loop instead certifies a fast local design (decay 150 1/s on
+``|x1 - x_ref| <= 0.01 rad, |x2| <= 1 rad/s``) and lets the 12 V supply saturate
+outside it, which is what makes near-minimum-time moves possible
+(``docs/CONTROL.md``)."""
+
+
+def loop_gains(params: str = "dv-e5", **overrides) -> Gains:
+    """Gains of :data:`LOOP_DESIGN` (``overrides`` replace its entries) for ``params``."""
+    return design(params, **{**LOOP_DESIGN, **overrides}).gains

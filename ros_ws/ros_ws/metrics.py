@@ -295,8 +295,11 @@ def bag_metrics(bag, band: float = 0.02, perturbation_time: float | None = None,
     """Every figure of one bag, as a JSON-ready dict (``None`` where a topic is missing)."""
     base = time_base(bag, base)
     t, sig = aligned_signals(bag, base)
-    y = sig[contract.ANGLE]
+    # The plate's true angle where the plant recorded it (a simulation), else the sensor's.
+    angle_topic = contract.TRUTH_ANGLE if contract.TRUTH_ANGLE in sig else contract.ANGLE
+    y = sig[angle_topic]
     result = {"bag": str(bag.path), "complete": bag.complete, "time_base": base,
+              "angle_topic": angle_topic,
               "duration_s": float(t[-1] - t[0]) if t.size else 0.0,
               "messages": _message_figures(bag, base),
               "lost_reported_by_recorder": _recorder_lost(bag),
@@ -305,6 +308,10 @@ def bag_metrics(bag, band: float = 0.02, perturbation_time: float | None = None,
               "diagnostics": _diagnostics(bag)}
     ref = sig.get(contract.REFERENCE)
     tp, source = perturbation_time, "given"
+    if tp is None and "perturbation_time" in bag.custom_data:
+        tp, source = float(bag.custom_data["perturbation_time"]), "recorded"
+        if t.size == 0 or tp >= t[-1]:
+            tp = None                      # the run ended before the perturbation
     if tp is None and contract.TRUTH_DISTURBANCE in sig:
         tp, source = detect_step(t, sig[contract.TRUTH_DISTURBANCE]), "detected"
     edges = []

@@ -181,6 +181,8 @@ def build_parser() -> argparse.ArgumentParser:
                         help="MCAP chunk size (default: 131072)")
     parser.add_argument("--flush-period", type=float, default=0.5, metavar="S",
                         help="wall-clock seconds between flushes to disk (default: 0.5)")
+    parser.add_argument("--custom-data", action="append", default=[], metavar="KEY=VALUE",
+                        help="add an entry to the bag's custom_data (repeatable)")
     return parser
 
 
@@ -196,12 +198,20 @@ def main(argv: list[str] | None = None) -> int:
     if problem:
         print(f"error: {problem}", file=sys.stderr)
         return 2
+    custom = {}
+    for item in opts.custom_data:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            print(f"error: --custom-data expects KEY=VALUE, got {item!r}", file=sys.stderr)
+            return 2
+        custom[key] = value
     topics = {**contract.TOPIC_TYPES, **({contract.CLOCK_TOPIC: contract.CLOCK}
                                          if opts.clock else {})}
     return run_node(lambda _args: Recorder(out, topics=topics,
                                            use_sim_time=True if opts.use_sim_time else None,
                                            chunk_size=opts.chunk_size,
-                                           flush_period=opts.flush_period), argv)
+                                           flush_period=opts.flush_period,
+                                           custom_data=custom), argv)
 
 
 if __name__ == "__main__":

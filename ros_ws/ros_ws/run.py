@@ -20,7 +20,7 @@ from pathlib import Path
 import yaml
 
 from .env import prepare_ros_env
-from .scenario import NODE_NAMES, Scenario, describe_scenarios, load_scenario
+from .scenario import Scenario, describe_scenarios, load_scenario
 
 ENTRY_POINTS = {"etv_plant": "etv-plant", "etv_reference": "etv-reference",
                 "etv_observer": "etv-observer", "etv_controller": "etv-controller"}
@@ -58,11 +58,20 @@ def _designed_gains(scenario: Scenario, out: Path) -> Path | None:
              or scenario.sections.get("observer", {}).get("gains_file"))
     if given:
         return Path(given)
-    from etv_controller.pdc_design import design_for_run
-    from .gains import save_gains
+    from .gains import loop_gains, save_gains
     path = out / "gains.yaml"
-    save_gains(path, design_for_run(scenario.physical(), **scenario.design))
+    save_gains(path, loop_gains(scenario.params, **scenario.design))
     return path
+
+
+def bag_custom_data(scenario: Scenario, mode: str) -> dict:
+    """What the bag records about the run (``custom_data`` in metadata.yaml)."""
+    plant = scenario.node_parameters()["etv_plant"]
+    data = {"scenario": scenario.name, "params": scenario.params, "seed": str(scenario.seed),
+            "mode": mode, "loop_rate_hz": str(float(scenario.rate_hz))}
+    if plant.get("disturbance.step_amplitude", 0.0):
+        data["perturbation_time"] = str(float(plant.get("disturbance.step_time", 6.0)))
+    return data
 
 
 def node_parameters(scenario: Scenario, gains: Path | None) -> dict[str, dict]:
@@ -150,7 +159,9 @@ def run_in_process(scenario: Scenario, out: Path, lockstep: bool, domain_id: int
                 raise RunError(f"node {name} is not available in this installation")
             nodes.append(classes[name](context=ctx, lockstep=lockstep,
                                        parameter_overrides=_to_ros_params(values)))
-        recorder = Recorder(str(out), context=ctx, use_sim_time=lockstep)
+        recorder = Recorder(str(out), context=ctx, use_sim_time=lockstep,
+                            custom_data=bag_custom_data(scenario,
+                                                        "lockstep" if lockstep else "realtime"))
         nodes.append(recorder)
         executor = make_executor(ctx)
         for node in nodes:
@@ -255,6 +266,8 @@ def run_processes(scenario: Scenario, out: Path, lockstep: bool, domain_id: int,
             procs.append(subprocess.Popen([_entry(ENTRY_POINTS[name]), "--ros-args",
                                            "--params-file", str(path)] + mode, env=env))
         rec_cmd = [_entry("etv-record"), "--out", str(out)]
+        for key, value in bag_custom_data(scenario, "lockstep" if lockstep else "realtime").items():
+            rec_cmd += ["--custom-data", f"{key}={value}"]
         if lockstep:
             rec_cmd.append("--use-sim-time")
         recorder = subprocess.Popen(rec_cmd, env=env)
@@ -291,10 +304,11 @@ def run_processes(scenario: Scenario, out: Path, lockstep: bool, domain_id: int,
                 show(master.sim_time)
             ticks = master.answered
         else:
-            while master is None and time.monotonic() < deadline:
+            watcher = rclpy.create_node("etv_run_watch", context=ctx)
+            executor.add_node(watcher)
+            while watcher.count_publishers(contract.ANGLE) < 1 and time.monotonic() < deadline:
+                _check_alive(procs)
                 executor.spin_once(timeout_sec=0.05)
-                if executor_node_count(ctx, contract.ANGLE) >= 1:
-                    break
             t0 = time.monotonic()
             while time.monotonic() - t0 < scenario.duration:
                 _check_alive(procs)
@@ -303,8 +317,11 @@ def run_processes(scenario: Scenario, out: Path, lockstep: bool, domain_id: int,
             ticks = int(scenario.duration * scenario.rate_hz)
         wall = time.monotonic() - t0
         show(scenario.duration if lockstep else wall, force=True)
+        if lockstep:
+            _wait_recorded(out, ticks, scenario)
     finally:
-        _stop(procs)
+        _stop(procs[:-1])            # the nodes first: nothing more is published
+        _stop(procs[-1:])            # then the recorder, which finalises the bag
         executor.shutdown()
         if master is not None:
             master.destroy_node()
@@ -314,14 +331,20 @@ def run_processes(scenario: Scenario, out: Path, lockstep: bool, domain_id: int,
                      scenario.duration if lockstep else wall, wall, message_counts(out))
 
 
-def executor_node_count(ctx, topic: str) -> int:
-    """Publishers of ``topic`` seen from a throwaway node in ``ctx``."""
-    import rclpy
-    node = rclpy.create_node("etv_probe", context=ctx)
-    try:
-        return node.count_publishers(topic)
-    finally:
-        node.destroy_node()
+def _wait_recorded(out: Path, ticks: int, scenario: Scenario, timeout: float = 10.0) -> None:
+    """Wait until the recorder process has flushed every tick of every node to disk."""
+    from . import contract
+    from .bag_reader import BagReadError, message_counts
+    expected = [contract.ANGLE] + ([contract.VOLTAGE] if "controller" in scenario.nodes else [])
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        try:
+            counts = message_counts(out)
+        except BagReadError:
+            counts = {}
+        if all(counts.get(t, 0) >= ticks for t in expected):
+            return
+        time.sleep(0.1)
 
 
 def _check_alive(procs) -> None:
