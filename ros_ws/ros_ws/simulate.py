@@ -11,6 +11,7 @@ import numpy as np
 
 from etv_controller.pdc import ControllerConfig, PDCController
 from etv_observer.nuio import NUIO
+from etv_plant.parameters import PhysicalParams
 from etv_plant.plant import Disturbances, Sensor, ThrottlePlant
 from etv_reference.profiles import Reference, ReferenceConfig
 
@@ -31,7 +32,8 @@ def build_cores(scenario: Scenario, gains):
     """Plant, reference, observer and controller cores configured by ``scenario``."""
     params = scenario.node_parameters()
     plant_p = params["etv_plant"]
-    plant = ThrottlePlant(scenario.physical(),
+    physical = PhysicalParams(**_fields(PhysicalParams, plant_p))   # set + section overrides
+    plant = ThrottlePlant(physical,
                           Disturbances(**_prefixed(plant_p, "disturbance.")),
                           Sensor(**_prefixed(plant_p, "sensor.")),
                           theta_init=plant_p.get("theta_init"))
