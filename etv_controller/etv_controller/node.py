@@ -3,8 +3,11 @@
 Subscribes ``/etv/estimate/angle``, ``/etv/estimate/velocity`` and
 ``/etv/reference`` (this tick), publishes ``/etv/voltage`` once per tick,
 saturated at the supply. ``strategy`` is ``tracking`` (default) or ``paper``
-(the paper's law (20), to see that it does not track). Gains come from
-``gains_file`` or are designed at start-up for ``params`` (logged).
+(the paper's law (20), to see that it does not track), or a baseline:
+``switched-uio`` (per-mode state feedback on the switched UIO's estimate; run the
+observer with ``strategy:=switched-uio``) or ``pid`` (which also subscribes
+``/etv/angle`` and uses only it). Gains come from ``gains_file`` or are designed
+at start-up for ``params`` (logged); the baselines design for ``params``.
 """
 from __future__ import annotations
 
@@ -19,7 +22,8 @@ from ros_ws.diagnostics import OK, WARN, Health
 from ros_ws.loop import Input, TickLoop, declare_loop_params, loop_overrides
 from ros_ws.node_params import DataclassParams, Spec
 
-from .pdc import STRATEGIES, ControllerConfig, PDCController
+from . import strategies
+from .pdc import STRATEGIES, ControllerConfig
 
 SPECS = {
     "strategy": Spec(f"control law: {' | '.join(STRATEGIES)}", read_only=True),
@@ -42,12 +46,15 @@ class ControllerNode(Node):
         gains = gains_from_node(self)
         self._params = DataclassParams(self, ControllerConfig(), SPECS,
                                        on_change=self._on_config)
-        self.controller = PDCController(gains, self._params.value)
+        self.controller = strategies.make_controller(self._params.value, gains,
+                                                     self.get_parameter("params").value)
         self._pub = self.create_publisher(Float64, contract.VOLTAGE, contract.topic_qos())
         self.health = Health(self, "etv_controller")
+        extra = ([Input(contract.ANGLE)]
+                 if strategies.uses_measured_angle(self._params.value.strategy) else [])
         self.loop = TickLoop(self, self._step, [Input(contract.ESTIMATE_ANGLE),
                                                 Input(contract.ESTIMATE_VELOCITY),
-                                                Input(contract.REFERENCE)],
+                                                Input(contract.REFERENCE)] + extra,
                              self.period, lockstep)
 
     def _on_config(self, config: ControllerConfig) -> None:
@@ -55,10 +62,9 @@ class ControllerNode(Node):
 
     def _step(self, tick: int, inputs) -> None:
         before = self.controller.rejected
-        u = self.controller.update(self.period if tick > 0 else 0.0,
-                                   (inputs[contract.ESTIMATE_ANGLE],
-                                    inputs[contract.ESTIMATE_VELOCITY]),
-                                   inputs[contract.REFERENCE])
+        u = strategies.step(self.controller, self.period if tick > 0 else 0.0,
+                            (inputs[contract.ESTIMATE_ANGLE], inputs[contract.ESTIMATE_VELOCITY]),
+                            inputs.get(contract.ANGLE, 0.0), inputs[contract.REFERENCE])
         self._pub.publish(Float64(data=u))
         if self.controller.rejected != before:
             self.health.count("rejected_inputs")

@@ -21,7 +21,9 @@ import numpy as np
 
 from etv_plant.errors import ParameterError
 
-STRATEGIES = ("tracking", "paper")
+PDC_STRATEGIES = ("tracking", "paper")
+STRATEGIES = PDC_STRATEGIES + ("switched-uio", "pid")
+"""Every controller strategy; the last two are the baselines (``etv_controller.strategies``)."""
 
 
 @dataclass(frozen=True)
@@ -32,8 +34,13 @@ class ControllerConfig:
     ki: float = 3000.0            # integral gain [V/(rad s)]
     integral_zone: float = 0.05   # |y_d - x_hat_1| below which the integrator runs [rad]
     v_supply: float = 12.0        # saturation [V]
+    fallback_ticks: int = 10      # consecutive rejected ticks before the safe 0 V command
 
     def __post_init__(self):
+        if isinstance(self.fallback_ticks, bool) or not isinstance(self.fallback_ticks, int) \
+                or self.fallback_ticks < 1:
+            raise ParameterError(f"fallback_ticks must be an integer >= 1, "
+                                 f"got {self.fallback_ticks!r}")
         if self.strategy not in STRATEGIES:
             raise ParameterError(f"strategy must be one of {', '.join(STRATEGIES)}, "
                                  f"got {self.strategy!r}")
@@ -50,6 +57,9 @@ class PDCController:
     """Estimated-state feedback blended by the T-S weights, eq. (21)."""
 
     def __init__(self, gains, config: ControllerConfig = ControllerConfig()):
+        if config.strategy not in PDC_STRATEGIES:
+            raise ParameterError(f"PDCController runs {', '.join(PDC_STRATEGIES)}, not "
+                                 f"{config.strategy!r} (see etv_controller.strategies)")
         if config.strategy == "tracking" and gains.variant != "offset":
             raise ParameterError("the tracking strategy needs gains designed on the 'offset' "
                                  f"model (got {gains.variant!r}); use strategy 'paper'")

@@ -5,7 +5,9 @@ since the last tick), publishes ``/etv/estimate/angle`` and
 ``/etv/estimate/velocity`` once per tick. Gains come from ``gains_file``
 (written by ``etv-design``); without one they are designed at start-up for the
 parameter set ``params`` (logged). Non-finite inputs are rejected, counted and
-reported on ``/diagnostics``.
+reported on ``/diagnostics``. ``strategy`` (read-only) is ``nuio`` (default) or
+``switched-uio``: the switched-system baseline's per-mode UIO, designed at
+start-up for ``params``, on the same topics.
 """
 from __future__ import annotations
 
@@ -20,7 +22,7 @@ from ros_ws.diagnostics import OK, WARN, Health
 from ros_ws.gains import load_gains, loop_gains
 from ros_ws.loop import Input, TickLoop, declare_loop_params, loop_overrides
 
-from .nuio import NUIO
+from .strategies import OBSERVER_STRATEGIES, make_observer
 
 
 def gains_from_node(node):
@@ -50,7 +52,11 @@ class ObserverNode(Node):
         super().__init__(name, context=context, parameter_overrides=overrides)
         lockstep, rate = declare_loop_params(self)
         self.period = 1.0 / rate
-        self.observer = NUIO(gains_from_node(self))
+        gains = gains_from_node(self)
+        self.declare_parameter("strategy", "nuio", ParameterDescriptor(
+            description=f"observer: {' | '.join(OBSERVER_STRATEGIES)}", read_only=True))
+        self.observer = make_observer(self.get_parameter("strategy").value, gains,
+                                      self.get_parameter("params").value)
         qos = contract.topic_qos()
         self._angle = self.create_publisher(Float64, contract.ESTIMATE_ANGLE, qos)
         self._velocity = self.create_publisher(Float64, contract.ESTIMATE_VELOCITY, qos)
@@ -82,7 +88,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(
         prog="etv-observer", description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
-        epilog="parameters: gains_file, params, lockstep, rate_hz "
+        epilog="parameters: gains_file, params, strategy, lockstep, rate_hz "
                "(--ros-args -p NAME:=VALUE or --params-file FILE)")
     parser.parse_args([a for a in argv[1:] if a in ("-h", "--help")])
     return run_node(lambda _rest: ObserverNode(), argv)

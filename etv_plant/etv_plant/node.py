@@ -4,8 +4,11 @@ Subscribes ``/etv/voltage``, steps the plant core once per tick and publishes
 ``/etv/angle`` (sensor model applied) and the ``/etv/truth/*`` topics. A
 non-finite command is rejected (the last valid one is held) and counted; no
 command for longer than ``watchdog_timeout`` drives 0 V, so the spring returns
-the plate to limp-home. Physical, disturbance and sensor values are read-only
-parameters (set them with ``--ros-args --params-file etv_plant/params/dv-e5.yaml``
+the plate to limp-home. A command beyond the supply is clamped by the bridge
+and counted. Faults (``fault.*``, :mod:`etv_plant.faults`: stuck sensor,
+offset, noise burst, dropout as NaN angles, actuator loss) are injected at
+their times and counted on ``/diagnostics`` (``injected.*``). Physical,
+disturbance, sensor and fault values are read-only parameters (set them with ``--ros-args --params-file etv_plant/params/dv-e5.yaml``
 or ``-p NAME:=VALUE``).
 """
 from __future__ import annotations
@@ -21,6 +24,7 @@ from ros_ws.diagnostics import ERROR, OK, WARN, Health
 from ros_ws.loop import Input, TickLoop, declare_loop_params, loop_overrides
 from ros_ws.node_params import DataclassParams, Spec
 
+from .faults import FaultInjector, Faults
 from .parameters import PhysicalParams
 from .plant import Disturbances, Sensor, ThrottlePlant
 
@@ -56,13 +60,31 @@ SENSOR_SPECS = {
     "seed": Spec("seed of the sensor noise", read_only=True),
 }
 
+FAULT_SPECS = {
+    "sensor_stuck_time": Spec("angle sensor stuck from this time on [s], < 0 = off",
+                              read_only=True),
+    "sensor_offset_time": Spec("angle sensor offset from this time on [s], < 0 = off",
+                               read_only=True),
+    "sensor_offset_value": Spec("angle sensor offset [rad]", read_only=True),
+    "noise_burst_time": Spec("start of an angle noise burst [s], < 0 = off", read_only=True),
+    "noise_burst_duration": Spec("noise burst duration [s]", read_only=True),
+    "noise_burst_std": Spec("noise burst std [rad]", read_only=True),
+    "dropout_time": Spec("start of a sensor dropout (NaN angles) [s], < 0 = off",
+                         read_only=True),
+    "dropout_duration": Spec("dropout duration [s]", read_only=True),
+    "actuator_loss_time": Spec("start of an actuator loss (0 V applied) [s], < 0 = off",
+                               read_only=True),
+    "actuator_loss_duration": Spec("actuator loss duration [s]", read_only=True),
+    "seed": Spec("seed of the noise burst", read_only=True),
+}
+
 
 class PlantNode(Node):
     """The simulated throttle body on the contract topics."""
 
     def __init__(self, params: PhysicalParams | None = None,
                  disturbances: Disturbances | None = None, sensor: Sensor | None = None,
-                 *, context=None, lockstep: bool | None = None, rate_hz: float | None = None,
+                 faults: Faults | None = None, *, context=None, lockstep: bool | None = None, rate_hz: float | None = None,
                  theta_init: float | None = None, watchdog_timeout: float = 0.05,
                  parameter_overrides=None, name: str = "etv_plant"):
         overrides = loop_overrides(lockstep, rate_hz) + list(parameter_overrides or [])
@@ -74,6 +96,9 @@ class PlantNode(Node):
                                             DISTURBANCE_SPECS, prefix="disturbance.").value
         self.sensor = DataclassParams(self, sensor or Sensor(), SENSOR_SPECS,
                                       prefix="sensor.").value
+        self.faults = DataclassParams(self, faults or Faults(), FAULT_SPECS,
+                                      prefix="fault.").value
+        self.injector = FaultInjector(self.faults)
         self.declare_parameter("watchdog_timeout", float(watchdog_timeout))
         theta = self.physical.theta0 if theta_init is None else float(theta_init)
         self.declare_parameter("theta_init", theta)
@@ -94,6 +119,7 @@ class PlantNode(Node):
         self.loop = TickLoop(self, self._step,
                              [Input(contract.VOLTAGE, lag=1, required=required)],
                              self.period, lockstep)
+        self.health.watch(self.loop)
 
     def _step(self, tick: int, inputs) -> None:
         received = self.loop.received[contract.VOLTAGE]
@@ -105,6 +131,8 @@ class PlantNode(Node):
                 pass                      # lockstep without a controller: nothing to apply
             elif math.isfinite(u):
                 self._command = u
+                if abs(u) > self.physical.v_supply:
+                    self.health.count("clamped_commands")   # the bridge saturates it
             else:
                 self.health.count("rejected_commands")
         else:
@@ -113,9 +141,17 @@ class PlantNode(Node):
         watchdog = self._silent_ticks * self.period > timeout
         if watchdog:
             self.health.count("watchdog_ticks")
-        self.plant.step(self.period if tick > 0 else 0.0, 0.0 if watchdog else self._command)
+        u = 0.0 if watchdog else self._command
+        if tick > 0:
+            u = self.injector.voltage((tick - 1) * self.period, u)
+        self.plant.step(self.period if tick > 0 else 0.0, u)
         out = self.plant.sample()
-        for pub, value in zip(self._pubs, (out.angle_measured, out.theta, out.omega,
+        y = self.injector.measure(tick * self.period, out.angle_measured)
+        if self.faults.any:
+            for name, n in self.injector.ticks.items():
+                if n:
+                    self.health.counters["injected." + name] = n
+        for pub, value in zip(self._pubs, (y, out.theta, out.omega,
                                            out.current, out.voltage_applied, out.disturbance)):
             pub.publish(Float64(data=value))
         if watchdog:
@@ -141,6 +177,7 @@ def main(argv=None) -> int:
         epilog="Parameters: " + ", ".join(list(PHYSICAL_SPECS)
                                            + ["disturbance." + k for k in DISTURBANCE_SPECS]
                                            + ["sensor." + k for k in SENSOR_SPECS]
+                                           + ["fault." + k for k in FAULT_SPECS]
                                            + ["watchdog_timeout", "theta_init", "lockstep",
                                               "rate_hz"]))
 

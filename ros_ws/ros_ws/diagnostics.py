@@ -18,8 +18,25 @@ class Health:
         self.counters: dict[str, int] = {}
         self.level = OK
         self.message = "ok"
+        self._loop = None
         self._pub = node.create_publisher(DiagnosticArray, contract.DIAGNOSTICS,
                                           contract.topic_qos())
+
+    def watch(self, loop) -> None:
+        """Also report ``loop``'s figures (``loop.*``: ticks, burst messages, clock jumps and,
+        in realtime, deadline misses, jitter and step cost in microseconds)."""
+        self._loop = loop
+
+    def loop_values(self) -> dict:
+        loop = self._loop
+        if loop is None:
+            return {}
+        out = {"loop.ticks": loop.tick, "loop.burst_messages": loop.bursts}
+        if loop.lockstep:
+            out["loop.clock_jumps"] = loop.clock_jumps
+        elif loop.timing is not None:
+            out.update({"loop." + k: v for k, v in loop.timing.summary().items() if k != "ticks"})
+        return out
 
     def count(self, name: str, n: int = 1) -> None:
         self.counters[name] = self.counters.get(name, 0) + n
@@ -31,7 +48,8 @@ class Health:
         return DiagnosticStatus(
             level=self.level, name=self._node.get_fully_qualified_name(),
             message=self.message, hardware_id=self._hw,
-            values=[KeyValue(key=k, value=str(v)) for k, v in sorted(self.counters.items())])
+            values=[KeyValue(key=k, value=str(v))
+                    for k, v in sorted({**self.counters, **self.loop_values()}.items())])
 
     def maybe_publish(self, tick: int) -> None:
         """Publish every ``rate_ticks`` ticks (and on tick 0)."""

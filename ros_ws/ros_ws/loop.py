@@ -12,6 +12,20 @@ and publishes its outputs from ``step``, once per tick.
   from a node earlier in the same tick (e.g. the observer reads the plant's
   angle of this tick), ``lag=1`` from the previous tick (the plant applies the
   controller's command of the previous tick), which breaks the loop.
+
+Bad timing of the inputs is counted, never fatal:
+
+* ``extra[topic]``: messages beyond the contract's one per tick. In realtime, a
+  second (third, ...) message between two ticks; only the latest is used. In
+  lockstep, a message more than one tick ahead of ``/clock``; it stays queued and
+  is consumed by index like any other.
+* ``fresh[topic]``: messages received since the previous tick (1 per tick in
+  lockstep; 0 means the value is stale in realtime).
+* ``clock_jumps``: ``/clock`` messages more than :data:`MAX_CATCHUP_TICKS`
+  ahead of the loop; the loop skips to the new time instead of running every
+  tick in between (which would hang a node without required inputs).
+* ``timing`` (realtime): jitter, deadline misses and step cost
+  (:class:`ros_ws.timing.TickTiming`).
 """
 from __future__ import annotations
 
@@ -22,6 +36,10 @@ from typing import Callable, Mapping
 from std_msgs.msg import Float64
 
 from . import contract
+from .timing import TickTiming
+
+MAX_CATCHUP_TICKS = 100
+"""A ``/clock`` jump beyond this many ticks is skipped over (counted in ``clock_jumps``)."""
 
 
 @dataclass(frozen=True)
@@ -93,6 +111,11 @@ class TickLoop:
         self._queues = {i.topic: deque() for i in self._inputs}
         self._popped = {i.topic: 0 for i in self._inputs}   # index of queue[0]
         self._clock_tick = -1
+        self.extra = {i.topic: 0 for i in self._inputs}
+        self.fresh = {i.topic: 0 for i in self._inputs}
+        self._at_tick = {i.topic: 0 for i in self._inputs}
+        self.clock_jumps = 0
+        self.timing = None if lockstep else TickTiming(self.period)
         self._subs = [node.create_subscription(Float64, i.topic, self._make_cb(i.topic),
                                                contract.topic_qos())
                       for i in self._inputs]
@@ -105,22 +128,38 @@ class TickLoop:
             self._timer = node.create_timer(self.period, self._on_timer)
 
     def _make_cb(self, topic: str):
+        lag = next(i.lag for i in self._inputs if i.topic == topic)
+
         def cb(msg: Float64) -> None:
             self.received[topic] += 1
             if self.lockstep:
+                if self.received[topic] - 1 + lag > self._clock_tick + 1:
+                    self.extra[topic] += 1
                 self._queues[topic].append(msg.data)
                 self._try_fire()
             else:
+                if self.received[topic] - self._at_tick[topic] > 1:
+                    self.extra[topic] += 1
                 self._latest[topic] = msg.data
         return cb
 
     def _on_timer(self) -> None:
+        timing = self.timing
+        timing.start()
+        for topic, n in self.received.items():
+            self.fresh[topic] = n - self._at_tick[topic]
+            self._at_tick[topic] = n
         self._step(self.tick, dict(self._latest))
         self.tick += 1
+        timing.end()
 
     def _on_clock(self, msg) -> None:
         t = msg.clock.sec + msg.clock.nanosec * 1e-9
-        self._clock_tick = max(self._clock_tick, int(round(t / self.period)))
+        tick = int(round(t / self.period))
+        if tick - max(self.tick, self._clock_tick) > MAX_CATCHUP_TICKS:
+            self.clock_jumps += 1
+            self.tick = tick
+        self._clock_tick = max(self._clock_tick, tick)
         self._try_fire()
 
     def _value_for(self, inp: Input, tick: int):
@@ -144,8 +183,15 @@ class TickLoop:
                 if v is None and inp.required:
                     return
                 values[inp.topic] = v
+            for inp in self._inputs:
+                self.fresh[inp.topic] = 0 if values[inp.topic] is None else 1
             self._step(self.tick, values)
             self.tick += 1
+
+    @property
+    def bursts(self) -> int:
+        """Messages beyond one per tick, over every input."""
+        return sum(self.extra.values())
 
     @property
     def time(self) -> float:

@@ -9,6 +9,7 @@ with a generated ``--params-file``, as a user would).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import signal
 import subprocess
@@ -64,11 +65,31 @@ def _designed_gains(scenario: Scenario, out: Path) -> Path | None:
     return path
 
 
+CONTROLLERS = ("ts-pdc", "switched-uio", "pid")
+"""``--controller`` choices: the T-S PDC with the NUIO (the paper's method) and the baselines."""
+
+
+def with_controller(scenario: Scenario, controller: str) -> Scenario:
+    """``scenario`` with the controller and observer ``strategy`` parameters of ``controller``
+    (one of :data:`CONTROLLERS`; ``ts-pdc`` is the controller strategy ``tracking``)."""
+    from etv_controller.strategies import CLI_NAMES, OBSERVER_FOR
+    if controller not in CLI_NAMES:
+        raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}, got {controller!r}")
+    strategy = CLI_NAMES[controller]
+    sections = dict(scenario.sections)
+    sections["controller"] = {**sections.get("controller", {}), "strategy": strategy}
+    sections["observer"] = {**sections.get("observer", {}), "strategy": OBSERVER_FOR[strategy]}
+    return dataclasses.replace(scenario, sections=sections)
+
+
 def bag_custom_data(scenario: Scenario, mode: str) -> dict:
     """What the bag records about the run (``custom_data`` in metadata.yaml)."""
     plant = scenario.node_parameters()["etv_plant"]
     data = {"scenario": scenario.name, "params": scenario.params, "seed": str(scenario.seed),
             "mode": mode, "loop_rate_hz": str(float(scenario.rate_hz))}
+    if "controller" in scenario.nodes:
+        data["controller"] = str(scenario.sections.get("controller", {}).get("strategy",
+                                                                             "tracking"))
     if plant.get("disturbance.step_amplitude", 0.0):
         data["perturbation_time"] = str(float(plant.get("disturbance.step_time", 6.0)))
     return data
@@ -79,6 +100,8 @@ def node_parameters(scenario: Scenario, gains: Path | None) -> dict[str, dict]:
     for node in ("etv_observer", "etv_controller"):
         if node in params and gains is not None:
             params[node].setdefault("gains_file", str(gains))
+        if node in params:
+            params[node].setdefault("params", scenario.params)   # what the baselines design for
     return params
 
 
@@ -383,6 +406,10 @@ def build_parser() -> argparse.ArgumentParser:
                         help="all nodes in this process, or each node its own process")
     parser.add_argument("--duration", type=float, help="override the scenario's duration [s]")
     parser.add_argument("--seed", type=int, help="override the scenario's seed")
+    parser.add_argument("--controller", choices=CONTROLLERS,
+                        help="control strategy: ts-pdc (the paper's T-S PDC + NUIO), "
+                             "switched-uio (switched-system UIO baseline), pid (industry "
+                             "baseline); default: the scenario's (ts-pdc)")
     parser.add_argument("--out", type=Path, help="bag directory (default bags/<scenario>-<mode>-<time>)")
     parser.add_argument("--domain-id", type=int,
                         default=int(os.environ.get("ROS_DOMAIN_ID", "0") or 0),
@@ -416,6 +443,8 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--domain-id must be in 0..232")
     try:
         scenario = load_scenario(opts.scenario).with_overrides(opts.duration, opts.seed)
+        if opts.controller is not None:
+            scenario = with_controller(scenario, opts.controller)
         print(f"etv-run: {scenario.name} ({scenario.description}), {opts.mode}, "
               f"processes={opts.processes}, {scenario.duration:g} s, seed {scenario.seed}",
               file=sys.stderr)

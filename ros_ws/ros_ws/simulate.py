@@ -9,8 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from etv_controller.pdc import ControllerConfig, PDCController
-from etv_observer.nuio import NUIO
+from etv_controller import strategies
+from etv_controller.pdc import ControllerConfig
+from etv_observer.strategies import make_observer
 from etv_plant.parameters import PhysicalParams
 from etv_plant.plant import Disturbances, Sensor, ThrottlePlant
 from etv_reference.profiles import Reference, ReferenceConfig
@@ -39,9 +40,11 @@ def build_cores(scenario: Scenario, gains):
                           theta_init=plant_p.get("theta_init"))
     reference = Reference(ReferenceConfig(**_fields(ReferenceConfig,
                                                     params.get("etv_reference", {}))))
-    observer = NUIO(gains)
-    controller = PDCController(gains, ControllerConfig(
-        **_fields(ControllerConfig, params.get("etv_controller", {}))))
+    # every strategy (controller and observer sections' ``strategy``): etv_controller.strategies
+    observer = make_observer(params.get("etv_observer", {}).get("strategy", "nuio"), gains,
+                             scenario.params)
+    controller = strategies.make_controller(ControllerConfig(
+        **_fields(ControllerConfig, params.get("etv_controller", {}))), gains, scenario.params)
     return plant, reference, observer, controller
 
 
@@ -60,7 +63,7 @@ def simulate(scenario: Scenario, gains) -> dict[str, np.ndarray]:
         s = plant.sample()
         y_d, _ = reference.value(k * dt)
         x_hat = observer.update(step, s.angle_measured, u)
-        u = controller.update(step, x_hat, y_d)
+        u = strategies.step(controller, step, x_hat, s.angle_measured, y_d)
         for topic, value in zip(topics, (s.angle_measured, s.theta, s.omega, s.current,
                                          s.voltage_applied, s.disturbance, y_d, x_hat[0],
                                          x_hat[1], u)):

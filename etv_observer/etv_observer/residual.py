@@ -1,0 +1,172 @@
+"""Sensor-fault detection from the observer's residual, debounced as an ECU does (pure core).
+
+The residual of tick ``k`` compares the measured angle with the observer's
+a-priori prediction of it, made from the estimate of the previous tick before
+the new measurement is used::
+
+    r_k = y_k - (x_hat_1,k-1 + n dt x_hat_2,k-1)
+
+``n`` is the number of plant samples since the last update (1 in lockstep; in
+realtime the observer's timer and the plant's drift, so 0 or 2 happen). The
+NUIO itself is no help a posteriori: with ``E = -(1, 1)`` its angle estimate is
+the measurement plus a decaying transient, so ``y - x_hat_1`` tends to 0 for
+any sensor signal.
+
+A tick is *bad* when ``|r| > threshold``, when the angle is not finite (sensor
+dropout) or outside the plate's travel widened by ``range_margin`` (range
+check), or when no new sample arrived (``n == 0``). An up/down counter (an ECU
+debounce counter) adds ``increment`` per bad tick and takes ``decrement`` per
+good one, never below 0; the fault latches once it reaches ``limit`` and stays
+latched (until the observer restarts, as a production ECU keeps a confirmed
+fault until the next ignition cycle).
+
+What it sees: a stuck sensor as soon as the plate is commanded to move (the
+predicted motion does not appear), a noise burst above the threshold, a
+dropout, a reading out of range. What it cannot see: a constant offset that
+stays in range. The offset's onset is one jump, which a single sensor cannot
+tell from a real knock on the plate (the paper's step perturbation); production
+bodies carry two sensors (TPS1/TPS2) for that.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from etv_plant.errors import ParameterError
+
+
+@dataclass(frozen=True)
+class ResidualConfig:
+    """Thresholds of the residual monitor."""
+
+    enabled: bool = True
+    threshold: float = 0.005     # |r| above which a tick is bad [rad]
+    limit: int = 50              # counter value that latches the fault [ticks]
+    increment: int = 1           # counter step per bad tick
+    decrement: int = 1           # counter step per good tick
+    range_margin: float = 0.1    # accepted angles: [theta_min - margin, theta_max + margin] [rad]
+
+    def __post_init__(self):
+        if not isinstance(self.enabled, bool):
+            raise ParameterError(f"residual.enabled must be true or false, got {self.enabled!r}")
+        for name in ("threshold", "range_margin"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
+                    or v <= 0.0:
+                raise ParameterError(f"residual.{name} must be a finite number > 0, got {v!r}")
+        for name in ("limit", "increment", "decrement"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < (1 if name != "decrement"
+                                                                     else 0):
+                raise ParameterError(f"residual.{name} must be an integer >= "
+                                     f"{1 if name != 'decrement' else 0}, got {v!r}")
+
+
+def predicted_angle(x_hat, dt: float, samples: int = 1) -> float:
+    """A-priori prediction of the next measured angle from the last estimate."""
+    return float(x_hat[0]) + samples * dt * float(x_hat[1])
+
+
+class ResidualMonitor:
+    """Up/down debounce counter on the residual; ``latched`` once a sensor fault is confirmed."""
+
+    def __init__(self, config: ResidualConfig = ResidualConfig(),
+                 angle_range: tuple[float, float] = (-math.inf, math.inf)):
+        self.config = config
+        lo, hi = angle_range
+        self.angle_range = (lo - config.range_margin, hi + config.range_margin)
+        self.counter = 0
+        self.latched = False
+        self.latched_tick: int | None = None
+        self.bad_ticks = 0        # every bad tick so far
+        self.out_of_range = 0     # angles outside the plate's travel
+        self.non_finite = 0       # NaN / inf angles (dropout)
+        self.missing = 0          # ticks without a new sample
+        self.max_abs_residual = 0.0
+        self.residual = 0.0
+        self._ticks = 0
+
+    def in_range(self, y: float) -> bool:
+        return math.isfinite(y) and self.angle_range[0] <= y <= self.angle_range[1]
+
+    def update(self, y: float | None, y_pred: float | None) -> bool:
+        """Account one tick; ``y`` None = no new sample, ``y_pred`` None = nothing to compare
+        yet (the observer has not started). Returns ``latched``."""
+        self._ticks += 1
+        if not self.config.enabled:
+            return False
+        if y is None:
+            self.missing += 1
+            bad = True
+        elif not math.isfinite(y):
+            self.non_finite += 1
+            bad = True
+        elif not self.in_range(y):
+            self.out_of_range += 1
+            bad = True
+        elif y_pred is None or not math.isfinite(y_pred):
+            return self.latched
+        else:
+            self.residual = y - y_pred
+            self.max_abs_residual = max(self.max_abs_residual, abs(self.residual))
+            bad = abs(self.residual) > self.config.threshold
+        if bad:
+            self.bad_ticks += 1
+            self.counter = min(self.counter + self.config.increment, self.config.limit)
+        else:
+            self.counter = max(0, self.counter - self.config.decrement)
+        if not self.latched and self.counter >= self.config.limit:
+            self.latched = True
+            self.latched_tick = self._ticks - 1
+        return self.latched
+
+
+class MonitoredObserver:
+    """Any observer core (``update(dt, y, u_prev) -> x_hat``) behind input checks and the
+    residual monitor: what the observer node runs, and the pure closed loop too.
+
+    * An angle outside the plate's travel (``angle_range`` widened by the margin), or
+      not finite, reaches the core as NaN: rejected, estimate held, counted.
+    * A non-finite command reaches the core as NaN (rejected); a finite one is
+      clamped to ``+-v_supply``, the most the bridge can apply (counted in ``clamped``).
+    * Once the monitor latches, :meth:`update` returns NaN estimates: the
+      controller rejects them and falls back to its safe command.
+    """
+
+    def __init__(self, core, config: ResidualConfig = ResidualConfig(),
+                 angle_range: tuple[float, float] = (-math.inf, math.inf),
+                 v_supply: float = math.inf):
+        self.core = core
+        self.monitor = ResidualMonitor(config, angle_range)
+        self.v_supply = float(v_supply)
+        self.clamped = 0
+        self.rejected = 0
+        self._last: tuple[float, float] | None = None   # last estimate from a valid angle
+        self.x_hat = core.x_hat
+
+    @property
+    def latched(self) -> bool:
+        return self.monitor.latched
+
+    def update(self, dt: float, y: float, u_prev: float, samples: int = 1):
+        """One tick; ``samples`` = plant samples since the last tick (0: ``y`` is not new)."""
+        if math.isfinite(u_prev) and abs(u_prev) > self.v_supply:
+            self.clamped += 1
+            u_prev = math.copysign(self.v_supply, u_prev)
+        ok = self.monitor.in_range(y)
+        if not ok or not math.isfinite(u_prev):
+            self.rejected += 1
+        pred = (predicted_angle(self._last, dt, samples)
+                if self._last is not None and dt > 0.0 else None)
+        self.monitor.update(y if samples > 0 else None, pred)
+        x = self.core.update(dt, y if ok else math.nan, u_prev)
+        if ok and math.isfinite(u_prev):
+            self._last = (float(x[0]), float(x[1]))
+        self.x_hat = _NAN2 if self.monitor.latched else x
+        return self.x_hat
+
+
+_NAN2 = np.full(2, math.nan)
+_NAN2.setflags(write=False)
