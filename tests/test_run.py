@@ -78,7 +78,8 @@ def test_many_processes(tmp_path, mode):
     angle = bag.topics[contract.TRUTH_ANGLE].values
     if mode == "lockstep":
         assert all(len(bag.topics[t].values) == 1000 for t in contract.DATA_TOPICS)
-    assert angle[-1] == pytest.approx(np.pi / 2, abs=0.05)
+    # in realtime each process starts its own clock, so compare with the recorded reference
+    assert angle[-1] == pytest.approx(bag.topics[contract.REFERENCE].values[-1], abs=0.05)
 
 
 def test_cli_errors_are_one_line(tmp_path, capsys):

@@ -5,7 +5,16 @@ since the last tick), publishes ``/etv/estimate/angle`` and
 ``/etv/estimate/velocity`` once per tick. Gains come from ``gains_file``
 (written by ``etv-design``); without one they are designed at start-up for the
 parameter set ``params`` (logged). Non-finite inputs are rejected, counted and
-reported on ``/diagnostics``. ``strategy`` (read-only) is ``nuio`` (default) or
+reported on ``/diagnostics``; an angle outside the plate's travel counts as
+non-finite, a command beyond the supply is clamped to it (counted).
+
+Sensor-fault detection (:mod:`etv_observer.residual`, ``residual.*``
+parameters): the residual of the measured angle against the a-priori
+prediction, debounced by an up/down counter; once confirmed, the fault is
+latched, reported as ERROR on ``/diagnostics`` with the counters, and the
+estimates are published as NaN so the controller falls back to its safe
+command. In realtime a command older than ``command_timeout`` is taken as
+0 V, which is what the plant's watchdog applies. ``strategy`` (read-only) is ``nuio`` (default) or
 ``switched-uio``: the switched-system baseline's per-mode UIO, designed at
 start-up for ``params``, on the same topics.
 """
@@ -18,9 +27,12 @@ from rclpy.node import Node
 from std_msgs.msg import Float64
 
 from ros_ws import contract
-from ros_ws.diagnostics import OK, WARN, Health
+from ros_ws.diagnostics import ERROR, OK, WARN, Health
 from ros_ws.gains import load_gains, loop_gains
 from ros_ws.loop import Input, TickLoop, declare_loop_params, loop_overrides
+from ros_ws.node_params import DataclassParams, Spec
+
+from .residual import MonitoredObserver, ResidualConfig
 
 from .strategies import OBSERVER_STRATEGIES, make_observer
 
@@ -41,6 +53,16 @@ def gains_from_node(node):
                            f"(K = {gains.K[0, 0].round(3).tolist()})")
     return gains
 
+RESIDUAL_SPECS = {
+    "enabled": Spec("sensor-fault detection on the residual", read_only=True),
+    "threshold": Spec("|y - predicted y| above which a tick is bad [rad]", 1e-6, 10.0, True),
+    "limit": Spec("debounce counter value that confirms (latches) the fault", 1, 1000000, True),
+    "increment": Spec("counter step per bad tick", 1, 1000000, True),
+    "decrement": Spec("counter step per good tick", 0, 1000000, True),
+    "range_margin": Spec("angles beyond the plate's travel by more than this are invalid [rad]",
+                         1e-6, 10.0, True),
+}
+
 
 class ObserverNode(Node):
     """The NUIO on the contract topics."""
@@ -55,8 +77,18 @@ class ObserverNode(Node):
         gains = gains_from_node(self)
         self.declare_parameter("strategy", "nuio", ParameterDescriptor(
             description=f"observer: {' | '.join(OBSERVER_STRATEGIES)}", read_only=True))
-        self.observer = make_observer(self.get_parameter("strategy").value, gains,
-                                      self.get_parameter("params").value)
+        core = make_observer(self.get_parameter("strategy").value, gains,
+                             self.get_parameter("params").value)
+        self.residual = DataclassParams(self, ResidualConfig(), RESIDUAL_SPECS,
+                                        prefix="residual.").value
+        self.declare_parameter("command_timeout", 0.05, ParameterDescriptor(
+            description="realtime: a voltage command older than this is taken as 0 V, as the "
+                        "plant's watchdog applies it [s]", read_only=True))
+        self._command_timeout = self.get_parameter("command_timeout").value
+        self._command_age = 0
+        plate = gains.reduced_params()
+        self.observer = MonitoredObserver(core, self.residual,
+                                          (plate.theta_min, plate.theta_max), plate.v_supply)
         qos = contract.topic_qos()
         self._angle = self.create_publisher(Float64, contract.ESTIMATE_ANGLE, qos)
         self._velocity = self.create_publisher(Float64, contract.ESTIMATE_VELOCITY, qos)
@@ -64,16 +96,43 @@ class ObserverNode(Node):
         self.loop = TickLoop(self, self._step, [Input(contract.ANGLE, lag=0),
                                                 Input(contract.VOLTAGE, lag=1)],
                              self.period, lockstep)
+        self.health.watch(self.loop)
 
     def _step(self, tick: int, inputs) -> None:
-        before = self.observer.rejected
-        x = self.observer.update(self.period if tick > 0 else 0.0, inputs[contract.ANGLE],
-                                 inputs[contract.VOLTAGE])
+        loop, obs = self.loop, self.observer
+        u = inputs[contract.VOLTAGE]
+        samples = 1
+        if not loop.lockstep:
+            samples = loop.fresh[contract.ANGLE]
+            self._command_age = 0 if loop.fresh[contract.VOLTAGE] else self._command_age + 1
+            if self._command_age * self.period > self._command_timeout:
+                u = 0.0                   # the plant's watchdog drives 0 V by now
+                self.health.count("command_timeout_ticks")
+        before = obs.rejected
+        was_latched = obs.latched
+        x = obs.update(self.period if tick > 0 else 0.0, inputs[contract.ANGLE], u, samples)
         self._angle.publish(Float64(data=float(x[0])))
         self._velocity.publish(Float64(data=float(x[1])))
-        if self.observer.rejected != before:
-            self.health.count("rejected_inputs")
-            self.health.set(WARN, "non-finite inputs rejected; estimate held")
+        m = obs.monitor
+        c = self.health.counters
+        c["rejected_inputs"] = obs.rejected
+        c["clamped_commands"] = obs.clamped
+        c["sensor_fault"] = int(m.latched)
+        c["residual.counter"] = m.counter
+        c["residual.bad_ticks"] = m.bad_ticks
+        c["residual.non_finite"] = m.non_finite
+        c["residual.out_of_range"] = m.out_of_range
+        c["residual.missing"] = m.missing
+        c["residual.max_abs"] = round(m.max_abs_residual, 6)
+        if m.latched:
+            if not was_latched:
+                self.health.set(ERROR, f"sensor fault confirmed at tick {tick}: residual beyond "
+                                       f"{m.config.threshold:g} rad (debounce {m.config.limit}); "
+                                       "estimates withheld (NaN)")
+                self.get_logger().error(self.health.message)
+                self.health.publish()
+        elif obs.rejected != before:
+            self.health.set(WARN, "non-finite or out-of-range inputs rejected; estimate held")
         elif self.health.level != OK and tick % 1000 == 0:
             self.health.set(OK, "ok")
         self.health.maybe_publish(tick)

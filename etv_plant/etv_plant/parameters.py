@@ -164,7 +164,10 @@ def load_parameter_set(name_or_path: str) -> PhysicalParams | ReducedParams:
     try:
         doc = yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        raise ParameterError(f"{path}: invalid YAML ({exc})") from exc
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        raise ParameterError(f"{path}: invalid YAML{where} (truncated file?): "
+                             f"{getattr(exc, 'problem', None) or str(exc).splitlines()[0]}") from None
     return params_from_mapping(_params_mapping(doc, str(path)), str(path))
 
 

@@ -10,15 +10,27 @@ from .env import prepare_ros_env
 def run_node(make_node: Callable, args: list[str] | None = None) -> int:
     """Init rclpy, build the node, spin until Ctrl-C or shutdown, and clean up.
 
-    ``make_node(args)`` gets the non-ROS arguments. Domain errors while building
-    the node (bad parameters or files) are printed as one line, exit code 2.
+    ``make_node(args)`` gets the non-ROS arguments. Bad params files, bad ROS
+    arguments and domain errors while building the node (bad parameters or
+    files) are printed as one line, exit code 2.
     """
     prepare_ros_env()
     import rclpy
+    from rclpy.exceptions import ParameterException
     from rclpy.executors import ExternalShutdownException
 
+    from .params_file import params_file_problem
+
     argv = sys.argv if args is None else args
-    rclpy.init(args=argv)
+    problem = params_file_problem(list(argv))
+    if problem:
+        print(f"error: {problem}", file=sys.stderr)
+        return 2
+    try:
+        rclpy.init(args=argv)
+    except RuntimeError as exc:           # rclpy's RCLError: bad --ros-args
+        print(f"error: {str(exc).splitlines()[0].split(', at /')[0]}", file=sys.stderr)
+        return 2
     node = None
     try:
         node = make_node(rclpy.utilities.remove_ros_args(argv)[1:])
@@ -28,8 +40,8 @@ def run_node(make_node: Callable, args: list[str] | None = None) -> int:
             executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (ValueError, TypeError, OSError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+    except (ValueError, TypeError, OSError, ParameterException) as exc:
+        print(f"error: {str(exc).strip()}", file=sys.stderr)
         return 2
     finally:
         if node is not None:

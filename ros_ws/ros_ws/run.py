@@ -426,8 +426,21 @@ def run(scenario: Scenario, mode: str = "lockstep", processes: str = "one",
     out = Path(out) if out is not None else default_out(scenario, mode)
     if out.exists() and any(out.iterdir()):
         raise FileExistsError(f"{out} exists and is not empty; choose another --out")
+    created = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
-    gains = _designed_gains(scenario, out)
+    try:            # gains and every node's parameters checked before anything starts
+        try:
+            gains = _designed_gains(scenario, out)
+        except ValueError as exc:
+            raise type(exc)(f"scenario {scenario.name}: design: {exc}") from None
+        from .preflight import check_nodes
+        check_nodes(scenario.name, node_parameters(scenario, gains), _node_classes(),
+                    _to_ros_params, mode == "lockstep", domain_id)
+    except BaseException:
+        if created:
+            import shutil
+            shutil.rmtree(out, ignore_errors=True)
+        raise
     runner = run_in_process if processes == "one" else run_processes
     return runner(scenario, out, mode == "lockstep", domain_id, gains, progress)
 

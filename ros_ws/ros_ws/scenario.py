@@ -124,7 +124,10 @@ def load_scenario(name_or_path: str) -> Scenario:
     except OSError as exc:
         raise ParameterError(f"{path}: cannot read ({exc.strerror})") from exc
     except yaml.YAMLError as exc:
-        raise ParameterError(f"{path}: invalid YAML ({exc})") from exc
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        raise ParameterError(f"{path}: invalid YAML{where} (truncated file?): "
+                             f"{getattr(exc, 'problem', None) or str(exc).splitlines()[0]}") from None
     if not isinstance(doc, dict):
         raise ParameterError(f"{path}: a scenario is a mapping of keys, got {type(doc).__name__}")
     unknown = sorted(set(doc) - _TOP_KEYS)
