@@ -12,5 +12,5 @@ setup(
                 ("share/" + PACKAGE, ["package.xml"])],
     install_requires=["setuptools"],
     zip_safe=True,
-    entry_points={"console_scripts": ["etv-design = ros_ws.design_cli:main", "etv-record = ros_ws.recorder_node:main", "etv-bag = ros_ws.bag_cli:main", "etv-run = ros_ws.run:main", "etv-demo = ros_ws.demo:main"]},
+    entry_points={"console_scripts": ["etv-design = ros_ws.design_cli:main", "etv-record = ros_ws.recorder_node:main", "etv-bag = ros_ws.bag_cli:main", "etv-run = ros_ws.run:main", "etv-demo = ros_ws.demo:main", "etv-report = ros_ws.report:main"]},
 )

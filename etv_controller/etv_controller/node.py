@@ -8,21 +8,32 @@ saturated at the supply. ``strategy`` is ``tracking`` (default) or ``paper``
 observer with ``strategy:=switched-uio``) or ``pid`` (which also subscribes
 ``/etv/angle`` and uses only it). Gains come from ``gains_file`` or are designed
 at start-up for ``params`` (logged); the baselines design for ``params``.
+
+Safety (:mod:`etv_controller.fallback`): a non-finite or absurd input is
+rejected and counted, the last command held; after ``fallback_ticks``
+consecutive rejected ticks the command is 0 V (limp-home) and the node reports
+ERROR, until valid inputs return. The observer publishes NaN estimates once it
+has confirmed a sensor fault, so that fault lands here. In realtime an estimate
+older than ``input_timeout`` counts as invalid (observer gone); a stale
+reference is held (it is a set-point).
 """
 from __future__ import annotations
 
+import math
 import sys
 
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from std_msgs.msg import Float64
 
 from etv_observer.node import gains_from_node
 from ros_ws import contract
-from ros_ws.diagnostics import OK, WARN, Health
+from ros_ws.diagnostics import ERROR, OK, WARN, Health
 from ros_ws.loop import Input, TickLoop, declare_loop_params, loop_overrides
 from ros_ws.node_params import DataclassParams, Spec
 
 from . import strategies
+from .fallback import SafeController
 from .pdc import STRATEGIES, ControllerConfig
 
 SPECS = {
@@ -30,6 +41,7 @@ SPECS = {
     "ki": Spec("integral gain [V/(rad s)]", 0.0, 1e6),
     "integral_zone": Spec("|y_d - x_hat_1| below which the integrator runs [rad]", 0.0, 3.2),
     "v_supply": Spec("command saturation [V]", 0.1, 100.0),
+    "fallback_ticks": Spec("consecutive rejected ticks before the safe 0 V command", 1, 1000000),
 }
 
 
@@ -48,6 +60,12 @@ class ControllerNode(Node):
                                        on_change=self._on_config)
         self.controller = strategies.make_controller(self._params.value, gains,
                                                      self.get_parameter("params").value)
+        self.safe = SafeController(self.controller, self._params.value.fallback_ticks)
+        self.declare_parameter("input_timeout", 0.02, ParameterDescriptor(
+            description="realtime: an estimate older than this is invalid (observer gone) [s]",
+            read_only=True))
+        self._input_timeout = self.get_parameter("input_timeout").value
+        self._estimate_age = 0
         self._pub = self.create_publisher(Float64, contract.VOLTAGE, contract.topic_qos())
         self.health = Health(self, "etv_controller")
         extra = ([Input(contract.ANGLE)]
@@ -56,19 +74,48 @@ class ControllerNode(Node):
                                                 Input(contract.ESTIMATE_VELOCITY),
                                                 Input(contract.REFERENCE)] + extra,
                              self.period, lockstep)
+        self.health.watch(self.loop)
 
     def _on_config(self, config: ControllerConfig) -> None:
         self.controller.config = config
+        self.safe.fallback_ticks = config.fallback_ticks
 
     def _step(self, tick: int, inputs) -> None:
-        before = self.controller.rejected
-        u = strategies.step(self.controller, self.period if tick > 0 else 0.0,
-                            (inputs[contract.ESTIMATE_ANGLE], inputs[contract.ESTIMATE_VELOCITY]),
-                            inputs.get(contract.ANGLE, 0.0), inputs[contract.REFERENCE])
+        loop, safe = self.loop, self.safe
+        x_hat = (inputs[contract.ESTIMATE_ANGLE], inputs[contract.ESTIMATE_VELOCITY])
+        if not loop.lockstep and loop.received[contract.ESTIMATE_ANGLE] == 0:
+            self._pub.publish(Float64(data=0.0))      # no estimate yet: the safe command
+            if self.health.level == OK:
+                self.health.set(WARN, "waiting for the first estimate; commanding 0 V")
+            self.health.maybe_publish(tick)
+            return
+        if not loop.lockstep:
+            self._estimate_age = (0 if loop.fresh[contract.ESTIMATE_ANGLE]
+                                  else self._estimate_age + 1)
+            if self._estimate_age * self.period > self._input_timeout:
+                x_hat = (math.nan, math.nan)          # the observer is gone
+                self.health.count("stale_estimate_ticks")
+        before, was_fallback = safe.rejected, safe.fallback
+        u = safe.update(self.period if tick > 0 else 0.0, x_hat,
+                        inputs.get(contract.ANGLE, 0.0), inputs[contract.REFERENCE])
         self._pub.publish(Float64(data=u))
-        if self.controller.rejected != before:
-            self.health.count("rejected_inputs")
-            self.health.set(WARN, "non-finite inputs rejected; command held")
+        c = self.health.counters
+        c["rejected_inputs"] = safe.rejected
+        c["fallbacks"] = safe.fallbacks
+        c["fallback_ticks"] = safe.fallback_ticks_total
+        c["recoveries"] = safe.recoveries
+        if safe.fallback:
+            if not was_fallback:
+                self.health.set(ERROR, f"fallback at tick {tick}: no valid input for "
+                                       f"{safe.fallback_ticks} ticks, commanding 0 V (limp-home)")
+                self.get_logger().error(self.health.message)
+                self.health.publish()
+        elif was_fallback:
+            self.health.set(WARN, f"recovered from the fallback at tick {tick}")
+            self.get_logger().info(self.health.message)
+            self.health.publish()
+        elif safe.rejected != before:
+            self.health.set(WARN, "non-finite or absurd inputs rejected; command held")
         elif self.health.level != OK and tick % 1000 == 0:
             self.health.set(OK, "ok")
         self.health.maybe_publish(tick)

@@ -3,8 +3,8 @@
 The structure production ECUs run (Deur et al. 2004, ref. [10] of the paper;
 Åström and Hägglund 2006 for the PID details), on the measured angle only:
 
-    u = sat( u_ff(y_d) + u_fc(e) + kp (w y_d - y) + ki int(e) - kd s / (Tf s + 1) y ),
-    e = y_d - y
+    u = sat( u_ff(y_d) + u_fc(e) + kp (w y_d' - y') + ki int(e) - kd s / (Tf s + 1) y ),
+    e = y_d - y,   y' = y - theta0,   y_d' = y_d - theta0 (about the limp-home position)
 
 * ``u_ff``: static feedforward of the spring at the reference, preload across the
   limp-home position included: ``-(a21 (y_d - theta0) - lam sgn(y_d - theta0)) / b``
@@ -20,9 +20,10 @@ Gains by pole placement on the reduced model with the spring cancelled at the
 reference, ``P(s) = b / (s^2 - av s - a21)``: a triple closed-loop pole at
 ``-omega`` gives ``kd = (3 omega + av) / b``, ``kp = (3 omega^2 + a21) / b``,
 ``ki = omega^3 / b`` (:func:`design_pid`); the proportional term acts on
-``w y_d - y`` with the setpoint weight ``w = ki / (kp omega)``, which puts the
-reference zero ``-ki / (w kp)`` on one closed-loop pole, so the linear reference
-response is ``omega^2 / (s + omega)^2`` (no overshoot). ``omega`` is the one tuning
+``w y_d' - y'`` with the setpoint weight ``w = (ki / omega + a21 / b) / kp``, which
+puts the reference zero ``-b ki / (b kp w - a21)`` (the spring feedforward
+included) on one closed-loop pole, so the linear reference response is
+``omega^2 / (s + omega)^2`` (no overshoot). ``omega`` is the one tuning
 knob: :data:`DEFAULT_OMEGA`, the decay rate of the other two designs; the sweep
 :func:`tune_omega` on the physical plant (a tuning profile separate from the
 report's scenario) documents the trade-off. See ``docs/BASELINES.md``.
@@ -111,7 +112,8 @@ def design_pid(params="dv-e5", omega: float = DEFAULT_OMEGA,
     return PIDDesign(omega=float(omega), kp=kp, ki=ki, kd=kd,
                      tf=kd / kp / DERIVATIVE_FILTER_N, a21=p.a21, av=p.av, b=p.b, lam=p.lam,
                      mu=p.mu, theta0=p.x10, v_supply=p.v_supply,
-                     setpoint_weight=ki / (kp * omega) if weight is None else float(weight),
+                     setpoint_weight=(ki / omega + p.a21 / p.b) / kp if weight is None
+                     else float(weight),
                      friction_band=float(friction_band))
 
 
@@ -159,7 +161,8 @@ class PIDController:
         e = y_d - y
         vs = self.v_supply
         base = (d.feedforward(y_d) + d.friction_compensation(e)
-                + d.kp * (d.setpoint_weight * y_d - y) - self.derivative)
+                + d.kp * (d.setpoint_weight * (y_d - d.theta0) - (y - d.theta0))
+                - self.derivative)
         u = base + self.integral
         if dt > 0.0:
             saturated = abs(u) >= vs

@@ -103,6 +103,9 @@ class ObserverNode(Node):
         u = inputs[contract.VOLTAGE]
         samples = 1
         if not loop.lockstep:
+            if loop.received[contract.ANGLE] == 0:
+                self.health.maybe_publish(tick)     # no angle yet: nothing to estimate
+                return
             samples = loop.fresh[contract.ANGLE]
             self._command_age = 0 if loop.fresh[contract.VOLTAGE] else self._command_age + 1
             if self._command_age * self.period > self._command_timeout:

@@ -158,9 +158,10 @@ class MonitoredObserver:
         ok = self.monitor.in_range(y)
         if not ok or not math.isfinite(u_prev):
             self.rejected += 1
-        pred = (predicted_angle(self._last, dt, samples)
-                if self._last is not None and dt > 0.0 else None)
-        self.monitor.update(y if samples > 0 else None, pred)
+        started = self._last is not None
+        pred = predicted_angle(self._last, dt, samples) if started and dt > 0.0 else None
+        if samples > 0 or started:             # before the first sample nothing is missing
+            self.monitor.update(y if samples > 0 else None, pred)
         x = self.core.update(dt, y if ok else math.nan, u_prev)
         if ok and math.isfinite(u_prev):
             self._last = (float(x[0]), float(x[1]))

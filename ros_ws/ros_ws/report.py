@@ -182,6 +182,8 @@ def physical_facts(params_name: str) -> dict:
         facts["hold_top_v"] = p.R / p.Kt * max(spring - p.Fs, 0.0)
         facts["spring_top_v"] = p.R / p.Kt * spring
         facts["gear_ratio"] = p.gear_ratio
+    r = p.reduced()
+    facts["friction_step_v"] = r.mu / abs(r.b)
     paper = load_parameter_set("paper-table1").reduced()
     facts["paper_leave_limp_home_v"] = paper.lam / abs(paper.b)
     return facts
@@ -533,6 +535,49 @@ def _rel(path: Path, base: Path) -> str:
     return Path(os.path.relpath(Path(path).resolve(), Path(base).resolve())).as_posix()
 
 
+def discussion(ms: dict[str, Measured], floors: dict, facts: dict) -> list[str]:
+    """The head-to-head in sentences, each built from the measured numbers."""
+    out = []
+    settle = {k: m.max_settling for k, m in ms.items() if m.max_settling is not None}
+    fl = [f for f in floors.values() if f]
+    if len(settle) == len(ms) and fl:
+        spread = (max(settle.values()) - min(settle.values())) * 1e3
+        out.append(
+            f"* **Large moves are supply-limited.** Every strategy saturates at +-12 V on a "
+            f"pi/2 step; the slowest-edge settling times "
+            f"({', '.join(f'{SHORT[k]} {v:.3f} s' for k, v in settle.items())}) lie within "
+            f"{spread:.0f} ms of each other and near the bang-bang floor "
+            f"({min(fl):.3f}-{max(fl):.3f} s), so no method can win much there.")
+    ts, sw = ms["ts-pdc"], ms["switched-uio"]
+    if ts.steady_abs_error and sw.steady_abs_error:
+        out.append(
+            f"* **Near the target the model matters.** The T-S law cancels the preload and the "
+            f"Coulomb friction of its offset model and the NUIO models them too; the switched "
+            f"linear modes know neither, so the plate sticks off target until the integrator "
+            f"winds through the friction band: steady |e| {ts.steady_abs_error:.2e} rad (T-S) "
+            f"against {sw.steady_abs_error:.2e} rad (switched), "
+            f"{sw.steady_abs_error / ts.steady_abs_error:.1f}x. The PID, with feedforward of "
+            f"the same offsets, holds {ms['pid'].steady_abs_error:.2e} rad.")
+    step_v = facts.get("friction_step_v")
+    if ts.steady_voltage_std is not None and step_v and facts.get("ts_membership") == "crisp" \
+            and ts.steady_voltage_std > 0.5 * step_v:
+        out.append(
+            f"* **The price of the T-S friction feedforward is voltage ripple at rest**: "
+            f"{ts.steady_voltage_std:.2f} V std against {sw.steady_voltage_std:.2f} V "
+            f"(switched) and {ms['pid'].steady_voltage_std:.2f} V (PID). It is about the "
+            f"friction step mu/b = {step_v:.2f} V: with crisp memberships the feedforward takes "
+            f"the sign of the *estimated* velocity, which flips with the sensor noise while the "
+            f"plate is at rest.")
+    if ts.observer_steady_rms.get("velocity") and sw.observer_steady_rms.get("velocity"):
+        a, b = ts.observer_steady_rms["velocity"], sw.observer_steady_rms["velocity"]
+        out.append(
+            f"* **Estimation**: the NUIO's velocity error at rest is {a:.3g} rad/s RMS against "
+            f"{b:.3g} rad/s for the switched UIO ({b / a:.0f}x): the UIO's linear modes "
+            f"miss the preload and friction, which enter the velocity equation outside the "
+            f"decoupled direction E, so their mismatch shows in the estimate.")
+    return out
+
+
 def render(ms: dict[str, Measured], scenario, floors: dict, facts: dict, ev, figures: list,
            out: Path, command: str, designs: dict) -> str:
     from etv_controller.paper_gains import report as paper_report
@@ -616,15 +661,8 @@ def render(ms: dict[str, Measured], scenario, floors: dict, facts: dict, ev, fig
     lines.append("* **T-S better**: " + (", ".join(wins) if wins else "nothing") + ".")
     lines.append("* **a baseline better**: " + (", ".join(losses) if losses else "nothing") + ".")
     lines.append("* **ties (within 5 %)**: " + (", ".join(ties) if ties else "none") + ".")
+    lines += ["", *discussion(ms, floors, facts), "", "## Reference edges"]
     lines += [
-        "",
-        "Large moves are supply-limited for every strategy (each saturates at +-12 V and "
-        "arrives within a few ms of the others, near the physical floor), so the methods "
-        "differ in what happens near the target: the offsets their model knows (friction and "
-        "preload feedforward in the T-S law and the PID; the switched models know neither), "
-        "the noise their feedback passes to the voltage, and the quality of the estimate.",
-        "",
-        "## Reference edges",
         "",
         "| strategy | edge [s] | from -> to [rad] | settling [s] | floor [s] | settling / floor | "
         "overshoot [%] | steady error [rad] |",
@@ -726,6 +764,10 @@ def generate(scenario_name: str = "paper", duration: float | None = None,
     ms = {k: measure(k, p) for k, p in bags.items()}
     floors = edge_floors(base.params, {k: m.edges for k, m in ms.items()})
     facts = physical_facts(base.params)
+    gains_file = bags["ts-pdc"] / "gains.yaml"
+    if gains_file.exists():
+        from .gains import load_gains
+        facts["ts_membership"] = load_gains(gains_file).membership
     ev = evaluate_paper_numbers()
     figures = write_figures(ms, figures_dir)
     designs = {"switched": design_switched(base.params).summary(),

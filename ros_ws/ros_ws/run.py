@@ -171,7 +171,7 @@ def run_in_process(scenario: Scenario, out: Path, lockstep: bool, domain_id: int
     from .recorder_node import Recorder
 
     ctx = Context()
-    rclpy.init(context=ctx, domain_id=domain_id)
+    _init(ctx, domain_id)
     nodes = []
     executor = None
     try:
@@ -230,6 +230,14 @@ def run_in_process(scenario: Scenario, out: Path, lockstep: bool, domain_id: int
         rclpy.try_shutdown(context=ctx)
 
 
+def _init(ctx, domain_id: int) -> None:
+    """Init a private context; Ctrl-C raises KeyboardInterrupt (rclpy's handler would
+    only shut the context down and leave the run loop spinning)."""
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+    rclpy.init(context=ctx, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
+
+
 def _answer_topic(scenario: Scenario) -> str:
     from . import contract
     return contract.VOLTAGE if "controller" in scenario.nodes else contract.ANGLE
@@ -277,7 +285,7 @@ def run_processes(scenario: Scenario, out: Path, lockstep: bool, domain_id: int,
     param_dir.mkdir(parents=True, exist_ok=True)
     procs: list[subprocess.Popen] = []
     ctx = Context()
-    rclpy.init(context=ctx, domain_id=domain_id)
+    _init(ctx, domain_id)
     master = None
     executor = make_executor(ctx)
     try:
@@ -445,6 +453,10 @@ def run(scenario: Scenario, mode: str = "lockstep", processes: str = "one",
     return runner(scenario, out, mode == "lockstep", domain_id, gains, progress)
 
 
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     opts = parser.parse_args(argv)
@@ -454,6 +466,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--seed must be >= 0")
     if not 0 <= opts.domain_id <= 232:
         parser.error("--domain-id must be in 0..232")
+    signal.signal(signal.SIGTERM, _interrupt)      # stop like Ctrl-C: close the bag
     try:
         scenario = load_scenario(opts.scenario).with_overrides(opts.duration, opts.seed)
         if opts.controller is not None:
@@ -464,7 +477,8 @@ def main(argv: list[str] | None = None) -> int:
         result = run(scenario, opts.mode, opts.processes, opts.out, opts.domain_id,
                      progress=not opts.quiet)
     except KeyboardInterrupt:
-        print("\netv-run: interrupted", file=sys.stderr)
+        print("\netv-run: interrupted; the bag holds what was recorded until then",
+              file=sys.stderr)
         return 130
     except (ValueError, OSError, RunError) as exc:
         print(f"etv-run: error: {exc}", file=sys.stderr)

@@ -4,13 +4,20 @@ Tick ``k``: the plant integrates over the last period with the command of tick
 ``k - 1`` and reports ``y_k``; the reference gives ``y_d,k``; the observer
 updates with ``y_k`` and ``u_{k-1}``; the controller computes ``u_k``. The
 lockstep node suite runs exactly this order, so the two agree to the bit.
+The nodes' safety layers run here too: the plant's injected faults
+(``fault.*``), the observer's input checks and residual monitor
+(``residual.*``) and the controller's fallback (``fallback_ticks``), so a fault
+scenario also agrees to the bit.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from etv_controller import strategies
+from etv_controller.fallback import SafeController
 from etv_controller.pdc import ControllerConfig
+from etv_observer.residual import MonitoredObserver, ResidualConfig
+from etv_plant.faults import FaultInjector, Faults
 from etv_observer.strategies import make_observer
 from etv_plant.parameters import PhysicalParams
 from etv_plant.plant import Disturbances, Sensor, ThrottlePlant
@@ -50,7 +57,14 @@ def build_cores(scenario: Scenario, gains):
 
 def simulate(scenario: Scenario, gains) -> dict[str, np.ndarray]:
     """Run ``scenario`` on the cores; one array per contract topic, one value per tick."""
-    plant, reference, observer, controller = build_cores(scenario, gains)
+    plant, reference, core, controller = build_cores(scenario, gains)
+    params = scenario.node_parameters()
+    faults = FaultInjector(Faults(**_prefixed(params["etv_plant"], "fault.")))
+    plate = gains.reduced_params()
+    observer = MonitoredObserver(
+        core, ResidualConfig(**_prefixed(params.get("etv_observer", {}), "residual.")),
+        (plate.theta_min, plate.theta_max), plate.v_supply)
+    safe = SafeController(controller, controller.config.fallback_ticks)
     dt = 1.0 / scenario.rate_hz
     n = scenario.ticks
     topics = (contract.ANGLE,) + contract.TRUTH_TOPICS + (
@@ -59,12 +73,13 @@ def simulate(scenario: Scenario, gains) -> dict[str, np.ndarray]:
     u = 0.0
     for k in range(n):
         step = dt if k > 0 else 0.0
-        plant.step(step, u)
+        plant.step(step, faults.voltage((k - 1) * dt, u) if k > 0 else u)
         s = plant.sample()
+        y = faults.measure(k * dt, s.angle_measured)
         y_d, _ = reference.value(k * dt)
-        x_hat = observer.update(step, s.angle_measured, u)
-        u = strategies.step(controller, step, x_hat, s.angle_measured, y_d)
-        for topic, value in zip(topics, (s.angle_measured, s.theta, s.omega, s.current,
+        x_hat = observer.update(step, y, u)
+        u = safe.update(step, x_hat, y, y_d)
+        for topic, value in zip(topics, (y, s.theta, s.omega, s.current,
                                          s.voltage_applied, s.disturbance, y_d, x_hat[0],
                                          x_hat[1], u)):
             out[topic][k] = value
