@@ -40,10 +40,10 @@ from etv_plant.parameters import PhysicalParams, ReducedParams, load_parameter_s
 
 DEFAULT_OMEGA = 150.0
 """Triple closed-loop pole [rad/s]: the decay rate every method of the comparison is
-designed for (the T-S loop design's ``alpha``, ``ros_ws.gains.LOOP_DESIGN``). The ITAE
-sweep of :func:`tune_omega` (docs/BASELINES.md) decreases monotonically with ``omega``
-while the voltage noise at rest grows; 150 rad/s is where a further 33 % of bandwidth
-buys less than 10 % of ITAE."""
+designed for (the T-S loop design's ``alpha``, ``ros_ws.gains.LOOP_DESIGN``). On the
+ITAE sweep of :func:`tune_omega` (docs/BASELINES.md) it is within 10 % of the best
+value (200 rad/s) with two thirds of its voltage noise at rest; by 300 rad/s the
+sampled loop with the sensor's noise falls apart."""
 DERIVATIVE_FILTER_N = 10.0
 DEFAULT_FRICTION_BAND = 0.01
 """[rad] error below which the friction compensation is proportional (no chatter at rest)."""

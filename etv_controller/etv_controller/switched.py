@@ -418,7 +418,7 @@ class SwitchedDesign:
             lines.append(f"  {MODES[q]:5}: K1 = {_fmt(o.K1[q].ravel())}, K = "
                          f"{_fmt(o.K[q].ravel())}, eig(F) = {_eigs(o.eigs[q])}")
         lines.append(f"feedback: alpha = {f.alpha:g} (certified {f.decay_rate:.4g}), peak "
-                     f"|K xi| = {f.peak_voltage:.3g} V on the box {list(np.round(f.region, 6))}")
+                     f"|K xi| = {f.peak_voltage:.3g} V on the box {[round(float(v), 6) for v in f.region]}")
         for q in range(2):
             lines.append(f"  {MODES[q]:5}: K = {_fmt(f.K[q].ravel())}, eig = "
                          f"{_eigs(f.closed_loop_eigs[q])}")

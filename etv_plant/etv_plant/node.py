@@ -110,7 +110,6 @@ class PlantNode(Node):
         self._pubs = [self.create_publisher(Float64, t, qos) for t in topics]
         self.health = Health(self, "etv_plant")
         self._command = 0.0
-        self._seen = 0
         self._silent_ticks = 0
         self.declare_parameter("wait_for_command", True, ParameterDescriptor(
             description="lockstep only: each tick waits for the controller's command of the "
@@ -122,9 +121,7 @@ class PlantNode(Node):
         self.health.watch(self.loop)
 
     def _step(self, tick: int, inputs) -> None:
-        received = self.loop.received[contract.VOLTAGE]
-        if received != self._seen:
-            self._seen = received
+        if self.loop.fresh[contract.VOLTAGE]:     # new since the last tick (lockstep: by index)
             self._silent_ticks = 0
             u = inputs[contract.VOLTAGE]
             if u is None:

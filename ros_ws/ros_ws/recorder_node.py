@@ -27,6 +27,7 @@ import time
 from pathlib import Path
 from typing import Mapping
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -59,6 +60,11 @@ def offered_qos(profile) -> list[dict]:
     """
     return [qos_profile(profile.history.name.lower(), profile.depth,
                         profile.reliability.name.lower(), profile.durability.name.lower())]
+
+
+MATCHED_STATUS = "etv_recorder/matched"
+"""Name of the recorder's status on /diagnostics listing matched publishers per topic."""
+MATCHED_PERIOD = 0.2   # [s] wall clock
 
 
 def default_bag_dir(root: str = "bags") -> Path:
@@ -101,13 +107,19 @@ class Recorder(Node):
         self.lost: dict[str, int] = {t: 0 for t in self.topics}
         self._single_publisher = set(contract.DATA_TOPICS) | {contract.CLOCK_TOPIC}
         self._last_seq: dict[str, int] = {}
+        self._subs = {}
         for topic, type_name in self.topics.items():
             holder: list = []
             holder.append(self.create_subscription(_message_class(type_name), topic,
                                                    self._make_callback(topic, holder),
                                                    subscription_qos(topic), raw=True))
+            self._subs[topic] = holder[0]
         self._flush_timer = self.create_timer(flush_period, self.flush,
                                               clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._matched_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS,
+                                                  contract.topic_qos())
+        self._matched_timer = self.create_timer(MATCHED_PERIOD, self._publish_matched,
+                                                clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"recording {len(self.topics)} topics into {self.bag_dir}")
 
     def _make_callback(self, topic: str, holder: list):
@@ -146,6 +158,18 @@ class Recorder(Node):
     def recorded(self, topic: str | None = None) -> int:
         """Messages recorded on ``topic``, or in total."""
         return self.counts[topic] if topic is not None else sum(self.counts.values())
+
+    def matched(self) -> dict[str, int]:
+        """Publishers matched to each recorded topic (0: messages would be missed)."""
+        return {t: sub.get_publisher_count() for t, sub in self._subs.items()}
+
+    def _publish_matched(self) -> None:
+        """Announce the matched publishers, so a bring-up can start once all are matched."""
+        msg = DiagnosticArray()
+        msg.status = [DiagnosticStatus(
+            level=DiagnosticStatus.OK, name=MATCHED_STATUS, message="matched publishers",
+            values=[KeyValue(key=t, value=str(n)) for t, n in self.matched().items()])]
+        self._matched_pub.publish(msg)
 
     def flush(self) -> None:
         """Push everything recorded so far to disk (no-op once closed)."""

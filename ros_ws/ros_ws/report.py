@@ -658,9 +658,9 @@ def render(ms: dict[str, Measured], scenario, floors: dict, facts: dict, ev, fig
         ("T-S better", "tie"))]
     ties = [r["label"] for r in h2h if r["outcome"].startswith("tie")]
     lines += ["", "Bold: the best of the three. In words:", ""]
-    lines.append("* **T-S better**: " + (", ".join(wins) if wins else "nothing") + ".")
-    lines.append("* **a baseline better**: " + (", ".join(losses) if losses else "nothing") + ".")
-    lines.append("* **ties (within 5 %)**: " + (", ".join(ties) if ties else "none") + ".")
+    lines.append("* **T-S better**: " + ("; ".join(wins) if wins else "nothing") + ".")
+    lines.append("* **a baseline better**: " + ("; ".join(losses) if losses else "nothing") + ".")
+    lines.append("* **ties (within 5 %)**: " + ("; ".join(ties) if ties else "none") + ".")
     lines += ["", *discussion(ms, floors, facts), "", "## Reference edges"]
     lines += [
         "",
@@ -704,8 +704,8 @@ def render(ms: dict[str, Measured], scenario, floors: dict, facts: dict, ev, fig
 def _pid_summary(params_name: str) -> str:
     from etv_controller.pid import design_pid
     d = design_pid(params_name)
-    poles = ", ".join(f"{z.real:.4g}" + (f"{z.imag:+.3g}j" if abs(z.imag) > 1e-6 else "")
-                      for z in d.closed_loop_poles())
+    poles = ", ".join(f"{z.real:.4g}" + (f"{z.imag:+.3g}j" if abs(z.imag) > 1e-3 * abs(z)
+                                          else "") for z in d.closed_loop_poles())
     return (f"PID for {params_name}: triple pole at -{d.omega:g} rad/s (poles {poles}); "
             f"kp = {d.kp:.5g} V/rad, ki = {d.ki:.5g} V/(rad s), kd = {d.kd:.5g} V s/rad, "
             f"Tf = {d.tf * 1e3:.4g} ms, setpoint weight {d.setpoint_weight:.4g}; feedforward "

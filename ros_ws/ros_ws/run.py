@@ -25,6 +25,8 @@ from .scenario import Scenario, describe_scenarios, load_scenario
 
 ENTRY_POINTS = {"etv_plant": "etv-plant", "etv_reference": "etv-reference",
                 "etv_observer": "etv-observer", "etv_controller": "etv-controller"}
+_OUTPUT = {"reference": "/etv/reference", "observer": "/etv/estimate/angle",
+           "controller": "/etv/voltage"}
 START_TIMEOUT = 30.0     # [s] for discovery of every node
 STALL_TIMEOUT = 10.0     # [s] a lockstep tick that takes longer aborts the run
 
@@ -311,12 +313,12 @@ def run_processes(scenario: Scenario, out: Path, lockstep: bool, domain_id: int,
                                  answer_topic=_answer_topic(scenario))
             executor.add_node(master)
             # each lockstep node: TickLoop + TimeSource on /clock; the recorder: TimeSource
-            while master.clock_subscribers() < 2 * n_nodes + 1 or \
-                    master.count_publishers(_answer_topic(scenario)) < 1 or \
-                    master.count_subscribers(contract.ANGLE) < 2:
+            matched = _RecorderMatched(master, _produced_topics(scenario))
+            while master.clock_subscribers() < 2 * n_nodes + 1 or not matched.all:
                 _check_alive(procs)
                 if time.monotonic() > deadline:
-                    raise RunError("discovery timed out: not every node came up")
+                    raise RunError("discovery timed out: not every node came up "
+                                   f"(recorder unmatched on {matched.missing})")
                 executor.spin_once(timeout_sec=0.05)
             settle = time.monotonic() + 1.0     # let the nodes match each other too
             while time.monotonic() < settle:
@@ -337,8 +339,16 @@ def run_processes(scenario: Scenario, out: Path, lockstep: bool, domain_id: int,
         else:
             watcher = rclpy.create_node("etv_run_watch", context=ctx)
             executor.add_node(watcher)
-            while watcher.count_publishers(contract.ANGLE) < 1 and time.monotonic() < deadline:
+            # every publisher up, and the recorder subscribed to every data topic
+            wanted = [contract.ANGLE] + [_OUTPUT[n] for n in scenario.nodes if n in _OUTPUT]
+            while not all(watcher.count_publishers(t) >= 1 and watcher.count_subscribers(t) >= 1
+                          for t in wanted):
                 _check_alive(procs)
+                if time.monotonic() > deadline:
+                    raise RunError("discovery timed out: not every node came up")
+                executor.spin_once(timeout_sec=0.05)
+            settle = time.monotonic() + 1.0     # let the nodes match each other too
+            while time.monotonic() < settle:
                 executor.spin_once(timeout_sec=0.05)
             t0 = time.monotonic()
             while time.monotonic() - t0 < scenario.duration:
@@ -376,6 +386,40 @@ def _wait_recorded(out: Path, ticks: int, scenario: Scenario, timeout: float = 1
         if all(counts.get(t, 0) >= ticks for t in expected):
             return
         time.sleep(0.1)
+
+
+def _produced_topics(scenario: Scenario) -> list[str]:
+    from . import contract
+    out = [contract.ANGLE, *contract.TRUTH_TOPICS]
+    return out + [_OUTPUT[n] for n in scenario.nodes if n in _OUTPUT] + (
+        [contract.ESTIMATE_VELOCITY] if "observer" in scenario.nodes else [])
+
+
+class _RecorderMatched:
+    """Follows the recorder's ``matched publishers`` status on /diagnostics."""
+
+    def __init__(self, node, topics: list[str]):
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        from . import contract
+        from .recorder_node import MATCHED_STATUS
+        self._topics, self._name = topics, MATCHED_STATUS
+        self.counts: dict[str, int] = {}
+        node.create_subscription(DiagnosticArray, contract.DIAGNOSTICS, self._on_diag,
+                                 contract.topic_qos())
+
+    def _on_diag(self, msg) -> None:
+        for status in msg.status:
+            if status.name == self._name:
+                self.counts = {kv.key: int(kv.value) for kv in status.values}
+
+    @property
+    def missing(self) -> list[str]:
+        return [t for t in self._topics if self.counts.get(t, 0) < 1]
+
+    @property
+    def all(self) -> bool:
+        return not self.missing
 
 
 def _check_alive(procs) -> None:
@@ -486,7 +530,11 @@ def main(argv: list[str] | None = None) -> int:
     print(f"bag: {result.bag}  ({result.ticks} ticks, {result.sim_time:.2f} s in "
           f"{result.wall_time:.2f} s wall, {result.speed:.2f} x real time)")
     from .summary import summarise
-    print(summarise(result.bag, plots=not opts.no_plots))
+    try:
+        print(summarise(result.bag, plots=not opts.no_plots))
+    except ValueError as exc:
+        print(f"etv-run: no metrics for this bag: {exc}", file=sys.stderr)
+        return 1
     return 0
 
 

@@ -10,6 +10,8 @@ parameter set, the reference, the disturbances, the gains and the duration::
     params: dv-e5             # parameter set of the plant (name or params file)
     design: {variant: offset, alpha: 40.0}   # gains designed once for the run
     plant:      {theta_init: 0.1, disturbance.d_std: 1.0e-4, ...}
+                # faults: fault.sensor_stuck_time: 1.0, ... (etv_plant.faults;
+                # scenarios/faults-*.yaml)
     reference:  {kind: pwm, amplitude: 1.5707963, frequency: 0.2}
     observer:   {...}
     controller: {strategy: ts-pdc}
@@ -92,6 +94,7 @@ class Scenario:
         plant.update({k: v for k, v in dataclasses.asdict(self.physical()).items()})
         plant.setdefault("disturbance.seed", self.seed)
         plant.setdefault("sensor.seed", self.seed + 1)
+        plant.setdefault("fault.seed", self.seed + 2)
         plant.update({k: v for k, v in self.sections.get("plant", {}).items()})
         return out
 

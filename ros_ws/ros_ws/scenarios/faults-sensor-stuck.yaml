@@ -1,0 +1,21 @@
+description: "the angle sensor sticks at 1 s with the plate at pi/2; seen when the plate is told to close at 2.5 s; limp-home"
+duration: 4.0
+seed: 1
+rate_hz: 1000.0
+params: dv-e5
+design: {variant: offset}
+plant:
+  theta_init: 0.1
+  disturbance.d_std: 1.0e-5
+  disturbance.d_direction: [1000.0, 1000.0]
+  sensor.noise_std: 2.0e-4
+  sensor.resolution: 4.0e-4
+  fault.sensor_stuck_time: 1.0               # the sensor repeats its 1 s reading from then on
+reference:
+  kind: pwm
+  amplitude: 1.5707963267948966
+  offset: 0.0
+  frequency: 0.2
+  duty: 0.5
+observer: {}               # residual.*: detection thresholds (etv_observer.residual)
+controller: {}             # fallback_ticks: ticks of invalid input before the safe 0 V
