@@ -15,6 +15,7 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>ros_ws</exec_depend>
   <exec_depend>etv_plant</exec_depend>
+  <exec_depend>etv_controller</exec_depend>  <!-- switched-UIO baseline core -->
   <test_depend>python3-pytest</test_depend>
   <export>
     <build_type>ament_python</build_type>

@@ -282,7 +282,7 @@ def test_cli_json(capsys):
     (["--params", "no-such-set"], 2, "unknown parameter set 'no-such-set'"),
     (["--model", "folded"], 2, "invalid choice"),
     (["--width", "0,1", "--membership", "smooth"], 2, "width must be"),
-    (["--alpha", "40"], 1, "peak-voltage bound"),
+    (["--alpha", "40", "--region", "1.5708,30"], 1, "peak-voltage bound"),  # full step
     (["--disturbance", "0,476.19"], 1, r"rank\(C D\) = 0 < rank\(D\) = 1"),
 ])
 def test_cli_errors_are_one_line_not_tracebacks(argv, code, match, capsys):
@@ -294,7 +294,7 @@ def test_cli_errors_are_one_line_not_tracebacks(argv, code, match, capsys):
 
 
 def test_cli_json_failure_and_help(capsys):
-    assert main(["--json", "--alpha", "40"]) == 1
+    assert main(["--json", "--alpha", "40", "--region", "1.5708,30"]) == 1
     assert json.loads(capsys.readouterr().out)["ok"] is False
     assert main(["--help"]) == 0
     assert "ROS 2 params file" in capsys.readouterr().out

@@ -117,3 +117,24 @@ def test_params_are_read_only_and_validated(ros_context):
     with pytest.raises(ValueError, match="theta_min"):
         PlantNode(context=ros_context, parameter_overrides=[Parameter("theta_min", value=2.0)],
                   name="bad_plant")
+
+
+def test_params_file_is_loaded(domain_id, tmp_path):
+    """`--ros-args --params-file` reaches the node (the shipped set, then one override)."""
+    import rclpy
+    from rclpy.context import Context
+
+    from etv_plant.parameters import PARAMS_DIR
+    override = tmp_path / "mine.yaml"
+    override.write_text("etv_plant:\n  ros__parameters:\n    Fs: 0.3\n    theta_init: 0.7\n")
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain_id,
+               args=["--ros-args", "--params-file", str(PARAMS_DIR / "dv-e5.yaml"),
+                     "--params-file", str(override)])
+    try:
+        plant = PlantNode(context=ctx)
+        assert plant.physical.J == 0.0021 and plant.physical.Fs == 0.3
+        assert plant.plant.theta == 0.7
+        plant.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)

@@ -417,8 +417,9 @@ class SwitchedDesign:
         for q in range(2):
             lines.append(f"  {MODES[q]:5}: K1 = {_fmt(o.K1[q].ravel())}, K = "
                          f"{_fmt(o.K[q].ravel())}, eig(F) = {_eigs(o.eigs[q])}")
+        box = [round(float(v), 6) for v in f.region]
         lines.append(f"feedback: alpha = {f.alpha:g} (certified {f.decay_rate:.4g}), peak "
-                     f"|K xi| = {f.peak_voltage:.3g} V on the box {[round(float(v), 6) for v in f.region]}")
+                     f"|K xi| = {f.peak_voltage:.3g} V on the box {box}")
         for q in range(2):
             lines.append(f"  {MODES[q]:5}: K = {_fmt(f.K[q].ravel())}, eig = "
                          f"{_eigs(f.closed_loop_eigs[q])}")

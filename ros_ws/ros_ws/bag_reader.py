@@ -97,10 +97,18 @@ def _bag_files(path: Path) -> tuple[list[Path], dict | None, Path]:
     if meta_path.is_file():
         try:
             doc = yaml.safe_load(meta_path.read_text(encoding="utf-8"))
-            metadata = doc["rosbag2_bagfile_information"]
-        except (yaml.YAMLError, TypeError, KeyError) as exc:
-            raise BagReadError(f"unreadable {str(meta_path)!r}: {exc}") from None
-        files = [path / Path(p).name for p in metadata.get("relative_file_paths") or []]
+        except (yaml.YAMLError, UnicodeDecodeError) as exc:
+            raise BagReadError(f"unreadable {str(meta_path)!r}: invalid YAML (truncated?): "
+                               f"{getattr(exc, 'problem', None) or exc}") from None
+        metadata = doc.get("rosbag2_bagfile_information") if isinstance(doc, dict) else None
+        if not isinstance(metadata, dict):
+            raise BagReadError(f"unreadable {str(meta_path)!r}: no 'rosbag2_bagfile_information'"
+                               " mapping (empty or not a rosbag2 metadata file)")
+        rel = metadata.get("relative_file_paths") or []
+        if not isinstance(rel, list) or not all(isinstance(p, str) for p in rel):
+            raise BagReadError(f"unreadable {str(meta_path)!r}: relative_file_paths must be a "
+                               "list of file names")
+        files = [path / Path(p).name for p in rel]
         missing = [str(f) for f in files if not f.is_file()]
         if missing:
             raise BagReadError(f"bag {str(path)!r} is missing {', '.join(missing)}")

@@ -27,6 +27,9 @@ TRUTH_VOLTAGE_APPLIED = "/etv/truth/voltage_applied"  # after supply saturation 
 TRUTH_DISTURBANCE = "/etv/truth/disturbance"  # unknown input d(t) [-]
 DIAGNOSTICS = "/diagnostics"
 CLOCK_TOPIC = "/clock"
+RECORDER_STATUS = "/etv/recorder/status"   # DiagnosticArray: publishers matched per topic
+"""The recorder's bring-up handshake (not recorded): ``etv-run --processes many``
+starts the clock once every recorded topic has a matched publisher."""
 
 TRUTH_TOPICS = (TRUTH_ANGLE, TRUTH_VELOCITY, TRUTH_CURRENT, TRUTH_VOLTAGE_APPLIED,
                 TRUTH_DISTURBANCE)

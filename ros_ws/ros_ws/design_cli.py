@@ -6,12 +6,11 @@ import json
 import math
 import sys
 
-from etv_controller.pdc_design import DEFAULT_ALPHA
 from etv_plant.errors import DesignError, ParameterError
 from etv_plant.ts_model import (DEFAULT_D, DEFAULT_MARGIN, DEFAULT_REGION, MEMBERSHIPS, VARIANTS,
                                 Membership)
 
-from .gains import DEFAULT_OBSERVER_RADIUS, design, save_gains
+from .gains import DEFAULT_OBSERVER_RADIUS, LOOP_DESIGN, design, save_gains
 
 EXIT_DESIGN_FAILED = 1
 EXIT_BAD_ARGS = 2
@@ -83,18 +82,19 @@ def build_parser() -> argparse.ArgumentParser:
                     help="T-S variant: 'offset' keeps the sgn terms as affine offsets a "
                          "controller can cancel (exact); 'paper' folds them into A_i as the "
                          "paper does (default: %(default)s)")
-    ap.add_argument("--alpha", type=_nonneg, default=DEFAULT_ALPHA,
+    ap.add_argument("--alpha", type=_nonneg, default=LOOP_DESIGN["alpha"],
                     help="controller decay rate [1/s] (default: %(default)s)")
-    ap.add_argument("--region", type=_pair, default=DEFAULT_REGION, metavar="X1,X2",
+    ap.add_argument("--region", type=_pair, default=LOOP_DESIGN["region"], metavar="X1,X2",
                     help="state box |x1 - x_ref| <= X1 rad, |x2| <= X2 rad/s inside the "
-                         "invariant ellipsoid (default: "
-                         f"{DEFAULT_REGION[0]:.4f},{DEFAULT_REGION[1]:g})")
+                         "invariant ellipsoid (default: the loop's local box "
+                         f"{LOOP_DESIGN['region'][0]:g},{LOOP_DESIGN['region'][1]:g}; the whole "
+                         f"pi/2 step is {DEFAULT_REGION[0]:.4f},{DEFAULT_REGION[1]:g})")
     ap.add_argument("--u-max", type=_positive(("auto", "none")), default="auto", metavar="V",
                     help="peak feedback voltage over the ellipsoid: a value, 'auto' (supply "
                          "minus the hold voltage) or 'none' (default: %(default)s)")
     ap.add_argument("--radius", type=_positive(("none",)), default=None, metavar="R",
                     help="controller poles in |lambda| < R rad/s, or 'none' (default)")
-    ap.add_argument("--beta", type=_positive(("auto",)), default="auto", metavar="B",
+    ap.add_argument("--beta", type=_positive(("auto",)), default=LOOP_DESIGN["beta"], metavar="B",
                     help="observer decay rate [1/s], or 'auto': 0.9 x the slowest fixed "
                          "eigenvalue (default: %(default)s)")
     ap.add_argument("--obs-radius", type=_positive(("none",)), default=DEFAULT_OBSERVER_RADIUS,

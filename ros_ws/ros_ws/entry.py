@@ -1,6 +1,7 @@
 """Entry-point plumbing shared by every node: the Jazzy init/spin/shutdown pattern."""
 from __future__ import annotations
 
+import signal
 import sys
 from typing import Callable
 
@@ -18,6 +19,7 @@ def run_node(make_node: Callable, args: list[str] | None = None) -> int:
     import rclpy
     from rclpy.exceptions import ParameterException
     from rclpy.executors import ExternalShutdownException
+    from rclpy.signals import SignalHandlerOptions
 
     from .params_file import params_file_problem
 
@@ -26,8 +28,15 @@ def run_node(make_node: Callable, args: list[str] | None = None) -> int:
     if problem:
         print(f"error: {problem}", file=sys.stderr)
         return 2
+    stop = []
+
+    def request_stop(signum, frame):     # a flag, not an exception: callbacks finish cleanly
+        stop.append(signum)
+
+    signal.signal(signal.SIGINT, request_stop)
+    signal.signal(signal.SIGTERM, request_stop)
     try:
-        rclpy.init(args=argv)
+        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     except RuntimeError as exc:           # rclpy's RCLError: bad --ros-args
         print(f"error: {str(exc).splitlines()[0].split(', at /')[0]}", file=sys.stderr)
         return 2
@@ -36,7 +45,7 @@ def run_node(make_node: Callable, args: list[str] | None = None) -> int:
         node = make_node(rclpy.utilities.remove_ros_args(argv)[1:])
         executor = make_executor()
         executor.add_node(node)
-        while rclpy.ok():
+        while rclpy.ok() and not stop:
             executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

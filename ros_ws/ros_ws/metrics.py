@@ -312,7 +312,8 @@ def bag_metrics(bag, band: float = 0.02, perturbation_time: float | None = None,
         tp, source = float(bag.custom_data["perturbation_time"]), "recorded"
         if t.size == 0 or tp >= t[-1]:
             tp = None                      # the run ended before the perturbation
-    if tp is None and contract.TRUTH_DISTURBANCE in sig:
+    recorded_by_run = "scenario" in bag.custom_data    # etv-run records any perturbation
+    if tp is None and not recorded_by_run and contract.TRUTH_DISTURBANCE in sig:
         tp, source = detect_step(t, sig[contract.TRUTH_DISTURBANCE]), "detected"
     edges = []
     if ref is not None:

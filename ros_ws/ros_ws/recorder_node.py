@@ -63,7 +63,7 @@ def offered_qos(profile) -> list[dict]:
 
 
 MATCHED_STATUS = "etv_recorder/matched"
-"""Name of the recorder's status on /diagnostics listing matched publishers per topic."""
+"""Name of the recorder's status on ``contract.RECORDER_STATUS`` (publishers matched per topic)."""
 MATCHED_PERIOD = 0.2   # [s] wall clock
 
 
@@ -116,7 +116,7 @@ class Recorder(Node):
             self._subs[topic] = holder[0]
         self._flush_timer = self.create_timer(flush_period, self.flush,
                                               clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self._matched_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS,
+        self._matched_pub = self.create_publisher(DiagnosticArray, contract.RECORDER_STATUS,
                                                   contract.topic_qos())
         self._matched_timer = self.create_timer(MATCHED_PERIOD, self._publish_matched,
                                                 clock=Clock(clock_type=ClockType.STEADY_TIME))

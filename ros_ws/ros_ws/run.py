@@ -396,7 +396,7 @@ def _produced_topics(scenario: Scenario) -> list[str]:
 
 
 class _RecorderMatched:
-    """Follows the recorder's ``matched publishers`` status on /diagnostics."""
+    """Follows the recorder's ``matched publishers`` status (``contract.RECORDER_STATUS``)."""
 
     def __init__(self, node, topics: list[str]):
         from diagnostic_msgs.msg import DiagnosticArray
@@ -405,7 +405,7 @@ class _RecorderMatched:
         from .recorder_node import MATCHED_STATUS
         self._topics, self._name = topics, MATCHED_STATUS
         self.counts: dict[str, int] = {}
-        node.create_subscription(DiagnosticArray, contract.DIAGNOSTICS, self._on_diag,
+        node.create_subscription(DiagnosticArray, contract.RECORDER_STATUS, self._on_diag,
                                  contract.topic_qos())
 
     def _on_diag(self, msg) -> None:
