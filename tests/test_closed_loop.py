@@ -57,16 +57,16 @@ def test_papers_own_law_20_does_not_track(gains):
 
 def test_four_real_nodes_in_one_executor_follow_the_pwm(tmp_path):
     sections = {**PAPER.sections,
-                "reference": {**PAPER.sections["reference"], "frequency": 1.0},
-                "plant": {**PAPER.sections["plant"], "disturbance.step_time": 1.2}}
-    scenario = dataclasses.replace(PAPER, sections=sections, duration=1.3)
+                "reference": {**PAPER.sections["reference"], "frequency": 0.5},
+                "plant": {**PAPER.sections["plant"], "disturbance.step_time": 2.7}}
+    scenario = dataclasses.replace(PAPER, sections=sections, duration=2.8)
     result = run(scenario, out=tmp_path / "bag", domain_id=next_domain_id(), progress=False)
     bag = read_bag(result.bag)
     sig = {t: bag.topics[t].values for t in contract.DATA_TOPICS}
-    assert all(len(v) == 1300 for v in sig.values())
+    assert all(len(v) == 2800 for v in sig.values())
     fig = loop_figures(sig, scenario.physical(), 1.0 / scenario.rate_hz,
                        _perturbation(scenario))
-    assert [round(e["time"], 3) for e in fig["edges"]] == [0.5, 1.0]
+    assert [round(e["time"], 3) for e in fig["edges"]] == [1.0, 2.0]
     _assert_goals(fig)
     np.testing.assert_array_equal(
         sig[contract.VOLTAGE], simulate(scenario, load_gains(result.bag / "gains.yaml"))[

@@ -4,8 +4,11 @@ Strategies:
 
 * ``tracking`` (default): ``u = sat( -sum h_i K_i (x_hat - x_ref) + u_ff + z )``
   with ``x_ref = (y_d, 0)``; ``u_ff`` cancels the model's spring and the rule
-  offsets (preload, friction) at the reference, ``u_ff = -(a21 (y_d - x10) +
-  sum h_i f_i,2) / b``, with the weights taken at ``(y_d, x_hat_2)``;
+  offsets at the reference state, ``u_ff = -(a21 (y_d - x10) + sum h_i f_i,2) / b``
+  with the weights taken at ``x_ref``: the preload is cancelled, the friction
+  offsets of ``x2 > 0`` and ``x2 < 0`` average out (a crisp ``sgn`` of the
+  *estimated* velocity chatters by ``mu/b = 1.1 V`` at rest), so friction is
+  left to the feedback and the integrator;
   ``z`` is integral action on ``y_d - x_hat_1`` with conditional integration
   (only inside ``integral_zone`` and while unsaturated: anti-windup).
   See ``docs/CONTROL.md`` for the derivation from (12), (20) and (21).
@@ -22,6 +25,9 @@ import numpy as np
 from etv_plant.errors import ParameterError
 
 PDC_STRATEGIES = ("tracking", "paper")
+
+
+
 STRATEGIES = PDC_STRATEGIES + ("switched-uio", "pid")
 """Every controller strategy; the last two are the baselines (``etv_controller.strategies``)."""
 
@@ -102,7 +108,7 @@ class PDCController:
             return self.u
         h = self._weights(x1, x2)
         u_fb = -float(h @ (self._K @ np.array([x1 - y_d, x2])))
-        h_ref = self._weights(y_d, x2)
+        h_ref = self._weights(y_d, 0.0)
         u_ff = -(self._a21 * (y_d - self._x10) + float(h_ref @ self._f2)) / self._b
         u = u_fb + u_ff + self.z
         e = y_d - x1

@@ -4,7 +4,7 @@ For each reference edge: settling time into a 2 % band (of the step), the
 physical floor for that move (one-switch bang-bang at the supply,
 :func:`etv_plant.min_time.min_move_time`), their ratio, and the overshoot;
 the steady-state error (max ``|y_d - theta|`` over the last 20 % of each
-segment); recovery after the perturbation into 2 % of its amplitude; the
+segment of at least 0.5 s); recovery after the perturbation into 2 % of its amplitude; the
 voltage range; the observer error. Signals are the truth angle, so sensor
 noise is not counted as tracking error.
 """
@@ -17,6 +17,11 @@ from etv_plant.parameters import PhysicalParams
 
 from . import contract
 from .metrics import edge_responses, find_edges, recovery
+
+
+MIN_STEADY_SEGMENT = 0.5
+"""[s] segments shorter than this (e.g. a run that ends just after the perturbation)
+have no steady state and are left out of the steady-state figure."""
 
 
 def loop_figures(signals: dict, params: PhysicalParams, period: float,
@@ -43,7 +48,7 @@ def loop_figures(signals: dict, params: PhysicalParams, period: float,
     steady = []
     for a, b in zip(bounds[:-1], bounds[1:]):
         tail = slice(a + int(0.8 * (b - a)), b)
-        if b - a >= 10:
+        if (b - a) * period >= MIN_STEADY_SEGMENT:
             steady.append(float(np.max(np.abs(ref[tail] - theta[tail]))))
     out = {"edges": edges,
            "max_ratio": max((e["ratio"] for e in edges if e["ratio"] is not None), default=None),
