@@ -28,7 +28,8 @@ from pathlib import Path
 from typing import Mapping
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock, ClockType, JumpThreshold
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -108,6 +109,7 @@ class Recorder(Node):
         self._single_publisher = set(contract.DATA_TOPICS) | {contract.CLOCK_TOPIC}
         self._last_seq: dict[str, int] = {}
         self._subs = {}
+        self._now = self._receive_clock()
         for topic, type_name in self.topics.items():
             holder: list = []
             holder.append(self.create_subscription(_message_class(type_name), topic,
@@ -122,13 +124,31 @@ class Recorder(Node):
                                                 clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"recording {len(self.topics)} topics into {self.bag_dir}")
 
+    def _receive_clock(self):
+        """A cheap ``now()`` in ns: the node clock, cached from its time jumps with sim time
+        (it only changes when /clock arrives), the system clock otherwise (ROS time
+        without sim time is system time)."""
+        if not self.get_parameter("use_sim_time").value:
+            return time.time_ns
+        clock = self.get_clock()
+        cached = [clock.now().nanoseconds]
+
+        def on_jump(_jump) -> None:
+            cached[0] = clock.now().nanoseconds
+
+        self._jump_handle = clock.create_jump_callback(
+            JumpThreshold(min_forward=Duration(nanoseconds=1),
+                          min_backward=Duration(nanoseconds=-1), on_clock_change=True),
+            post_callback=on_jump)
+        return lambda: cached[0]
+
     def _make_callback(self, topic: str, holder: list):
         add = self._writer.add_message
-        clock = self.get_clock()
+        now = self._now
         track = topic in self._single_publisher
 
         def record(data: bytes, info: dict) -> None:
-            add(topic, data, clock.now().nanoseconds, info["source_timestamp"])
+            add(topic, data, now(), info["source_timestamp"])
             if track:
                 seq = info.get("publication_sequence_number")
                 if seq is not None:

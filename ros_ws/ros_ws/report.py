@@ -557,13 +557,15 @@ def discussion(ms: dict[str, Measured], floors: dict, facts: dict) -> list[str]:
     ts, sw = ms["ts-pdc"], ms["switched-uio"]
     if ts.steady_abs_error and sw.steady_abs_error:
         out.append(
-            f"* **Near the target the model matters.** The T-S law cancels the preload and the "
-            f"Coulomb friction of its offset model and the NUIO models them too; the switched "
-            f"linear modes know neither, so the plate sticks off target until the integrator "
-            f"winds through the friction band: steady |e| {ts.steady_abs_error:.2e} rad (T-S) "
-            f"against {sw.steady_abs_error:.2e} rad (switched), "
-            f"{sw.steady_abs_error / ts.steady_abs_error:.1f}x. The PID, with feedforward of "
-            f"the same offsets, holds {ms['pid'].steady_abs_error:.2e} rad.")
+            f"* **Near the target the model matters.** The T-S law cancels the spring and the "
+            f"preload of its offset model at the reference (friction, set-valued at rest, is "
+            f"left to its feedback and integrator) and the NUIO models the offsets too; the "
+            f"switched linear modes know neither, so the plate sticks off target until the "
+            f"integrator winds through the friction band: steady |e| "
+            f"{ts.steady_abs_error:.2e} rad (T-S) against {sw.steady_abs_error:.2e} rad "
+            f"(switched), {sw.steady_abs_error / ts.steady_abs_error:.1f}x. The PID, with "
+            f"feedforward of the spring, the preload and the Coulomb friction, holds "
+            f"{ms['pid'].steady_abs_error:.2e} rad.")
     step_v = facts.get("friction_step_v")
     if ts.steady_voltage_std is not None and step_v and facts.get("ts_membership") == "crisp" \
             and ts.steady_voltage_std > 0.5 * step_v:
