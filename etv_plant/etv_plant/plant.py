@@ -33,6 +33,10 @@ from scipy.linalg import expm
 from .errors import ParameterError
 from .parameters import PhysicalParams
 
+BREAKAWAY_SPLIT = 8
+"""A sub-step in which the plate breaks away is finished in pieces of h / 8 (the
+breakaway instant is then placed within h / 16, about 3 us)."""
+
 CAPTURE_VELOCITY = 0.05
 """[rad/s] below this speed a plate crossing theta0 is captured by the detent
 when the preload can hold it (its overshoot is then below 1e-6 rad)."""
@@ -252,7 +256,14 @@ class ThrottlePlant:
             self.current = i_lim
             self.stuck = False
             self._dir = 1.0 if i_inf > i_lim else -1.0
-            self._substep_free(h - s, u, tau_load)
+            # the rest of the sub-step in BREAKAWAY_SPLIT pieces, rounded, so only a few
+            # step lengths (h, h / 8, rarely h / 64) ever need a matrix exponential
+            piece = h / BREAKAWAY_SPLIT
+            for _ in range(round((h - s) / piece)):
+                if self.stuck:
+                    self._substep_stuck(piece, u, tau_load)
+                else:
+                    self._substep_free(piece, u, tau_load)
         else:
             self._try_breakaway(tau_load)
 
