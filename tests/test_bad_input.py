@@ -25,7 +25,7 @@ from etv_observer.node import ObserverNode
 from etv_plant.node import PlantNode
 from etv_reference.node import ReferenceNode
 from ros_ws import contract
-from ros_ws.diagnostics import ERROR, OK, WARN
+from ros_ws.diagnostics import ERROR, WARN
 from ros_ws.gains import loop_gains, save_gains
 
 from conftest import spin_until
@@ -312,3 +312,47 @@ def test_bad_runtime_parameter_values_are_refused(ros_context, gains_file):
     for bad in (Parameter("R", value=2.0), Parameter("fault.dropout_time", value=1.0)):
         assert not plant.set_parameters([bad])[0].successful       # read-only structure
     plant.destroy_node()
+
+
+def test_pid_strategy_rejects_a_bad_measured_angle(ros_context, gains_file):
+    ctrl = ControllerNode(context=ros_context, lockstep=True, parameter_overrides=[
+        Parameter("gains_file", value=str(gains_file)), Parameter("strategy", value="pid")])
+    inputs = [contract.ESTIMATE_ANGLE, contract.ESTIMATE_VELOCITY, contract.REFERENCE,
+              contract.ANGLE]
+    driver, ex = _setup(ros_context, ctrl, inputs, [contract.VOLTAGE])
+
+    def values(k):
+        bad = _bad_at(k)
+        return {contract.ESTIMATE_ANGLE: 0.5, contract.ESTIMATE_VELOCITY: 0.0,
+                contract.REFERENCE: 0.6, contract.ANGLE: 0.5 if bad is None else bad}
+    _run_lockstep(ex, driver, contract.VOLTAGE, 60, values)
+    u = driver.seen[contract.VOLTAGE]
+    assert np.all(np.isfinite(u)) and all(u[k] == u[k - 1] for k in (10, 20, 30, 40, 50))
+    assert ctrl.safe.rejected == 5 and not ctrl.safe.fallback
+    ctrl.destroy_node()
+
+
+def test_recorder_records_bad_values_and_bursts_faithfully(ros_context, tmp_path):
+    from ros_ws.bag_reader import read_bag
+    from ros_ws.entry import make_executor
+    from ros_ws.recorder_node import Recorder
+    rec = Recorder(tmp_path / "bag", context=ros_context)
+    node = Node("burst_pub", context=ros_context)
+    pub = node.create_publisher(Float64, contract.ANGLE, contract.topic_qos())
+    ex = make_executor(ros_context)
+    ex.add_node(rec)
+    ex.add_node(node)
+    assert spin_until(ex, lambda: pub.get_subscription_count() > 0, 20)
+    values = (BAD + [0.1]) * 50                    # 300 messages, as fast as possible
+    for i, v in enumerate(values):
+        pub.publish(Float64(data=v))
+        if i % 50 == 49:                           # within the writer's history depth (100)
+            assert spin_until(ex, lambda: rec.counts[contract.ANGLE] >= i - 40, 10)
+    assert spin_until(ex, lambda: rec.counts[contract.ANGLE] == len(values), 10)
+    rec.close()
+    got = read_bag(tmp_path / "bag").topics[contract.ANGLE].values
+    np.testing.assert_array_equal(got, np.array(values))      # NaN, +-inf, +-1e300 kept
+    assert rec.lost[contract.ANGLE] == 0
+    ex.shutdown()
+    rec.destroy_node()
+    node.destroy_node()

@@ -61,11 +61,12 @@ class ControllerNode(Node):
         self.controller = strategies.make_controller(self._params.value, gains,
                                                      self.get_parameter("params").value)
         self.safe = SafeController(self.controller, self._params.value.fallback_ticks)
-        self.declare_parameter("input_timeout", 0.02, ParameterDescriptor(
+        self.declare_parameter("input_timeout", 0.05, ParameterDescriptor(
             description="realtime: an estimate older than this is invalid (observer gone) [s]",
             read_only=True))
         self._input_timeout = self.get_parameter("input_timeout").value
         self._estimate_age = 0
+        self._started = False         # realtime: a first finite estimate has arrived
         self._pub = self.create_publisher(Float64, contract.VOLTAGE, contract.topic_qos())
         self.health = Health(self, "etv_controller")
         extra = ([Input(contract.ANGLE)]
@@ -83,7 +84,9 @@ class ControllerNode(Node):
     def _step(self, tick: int, inputs) -> None:
         loop, safe = self.loop, self.safe
         x_hat = (inputs[contract.ESTIMATE_ANGLE], inputs[contract.ESTIMATE_VELOCITY])
-        if not loop.lockstep and loop.received[contract.ESTIMATE_ANGLE] == 0:
+        if not self._started and not loop.lockstep:
+            self._started = math.isfinite(x_hat[0]) and math.isfinite(x_hat[1])
+        if not self._started and not loop.lockstep:
             self._pub.publish(Float64(data=0.0))      # no estimate yet: the safe command
             if self.health.level == OK:
                 self.health.set(WARN, "waiting for the first estimate; commanding 0 V")

@@ -20,6 +20,7 @@ start-up for ``params``, on the same topics.
 """
 from __future__ import annotations
 
+import math
 import sys
 
 from rcl_interfaces.msg import ParameterDescriptor
@@ -103,8 +104,10 @@ class ObserverNode(Node):
         u = inputs[contract.VOLTAGE]
         samples = 1
         if not loop.lockstep:
-            if loop.received[contract.ANGLE] == 0:
-                self.health.maybe_publish(tick)     # no angle yet: nothing to estimate
+            if loop.received[contract.ANGLE] == 0:      # no angle yet: no estimate (NaN)
+                self._angle.publish(Float64(data=math.nan))
+                self._velocity.publish(Float64(data=math.nan))
+                self.health.maybe_publish(tick)
                 return
             samples = loop.fresh[contract.ANGLE]
             self._command_age = 0 if loop.fresh[contract.VOLTAGE] else self._command_age + 1
@@ -126,11 +129,14 @@ class ObserverNode(Node):
         c["residual.non_finite"] = m.non_finite
         c["residual.out_of_range"] = m.out_of_range
         c["residual.missing"] = m.missing
+        c["residual.irregular"] = obs.irregular
         c["residual.max_abs"] = round(m.max_abs_residual, 6)
         if m.latched:
             if not was_latched:
-                self.health.set(ERROR, f"sensor fault confirmed at tick {tick}: residual beyond "
-                                       f"{m.config.threshold:g} rad (debounce {m.config.limit}); "
+                self.health.set(ERROR, f"sensor fault confirmed at tick {tick}: debounce counter "
+                                       f"at {m.config.limit} ({m.bad_ticks} bad ticks: residual "
+                                       f"beyond {m.config.threshold:g} rad, {m.non_finite} "
+                                       f"non-finite, {m.out_of_range} out-of-range angles); "
                                        "estimates withheld (NaN)")
                 self.get_logger().error(self.health.message)
                 self.health.publish()

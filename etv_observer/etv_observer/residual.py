@@ -7,14 +7,18 @@ the new measurement is used::
     r_k = y_k - (x_hat_1,k-1 + n dt x_hat_2,k-1)
 
 ``n`` is the number of plant samples since the last update (1 in lockstep; in
-realtime the observer's timer and the plant's drift, so 0 or 2 happen). The
+realtime the observer's timer and the plant's drift, so 0 or 2 happen: with 0 the
+plant has not sampled, its simulated time stood still; with 2 or more the observer
+integrates over ``n dt``; the residual is judged only on ticks with ``n == 1`` after
+a tick with ``n == 1``, so a process that was not scheduled in time is not taken
+for a sensor fault). The
 NUIO itself is no help a posteriori: with ``E = -(1, 1)`` its angle estimate is
 the measurement plus a decaying transient, so ``y - x_hat_1`` tends to 0 for
 any sensor signal.
 
 A tick is *bad* when ``|r| > threshold``, when the angle is not finite (sensor
 dropout) or outside the plate's travel widened by ``range_margin`` (range
-check), or when no new sample arrived (``n == 0``). An up/down counter (an ECU
+check). An up/down counter (an ECU
 debounce counter) adds ``increment`` per bad tick and takes ``decrement`` per
 good one, never below 0; the fault latches once it reaches ``limit`` and stays
 latched (until the observer restarts, as a production ECU keeps a confirmed
@@ -97,10 +101,10 @@ class ResidualMonitor:
         self._ticks += 1
         if not self.config.enabled:
             return False
-        if y is None:
+        if y is None:                 # no new sample: scheduling, not the sensor; not judged
             self.missing += 1
-            bad = True
-        elif not math.isfinite(y):
+            return self.latched
+        if not math.isfinite(y):
             self.non_finite += 1
             bad = True
         elif not self.in_range(y):
@@ -144,6 +148,8 @@ class MonitoredObserver:
         self.clamped = 0
         self.rejected = 0
         self._last: tuple[float, float] | None = None   # last estimate from a valid angle
+        self._steady = True       # the previous tick had exactly one new sample
+        self.irregular = 0        # realtime ticks whose residual was not judged (timing)
         self.x_hat = core.x_hat
 
     @property
@@ -151,17 +157,32 @@ class MonitoredObserver:
         return self.monitor.latched
 
     def update(self, dt: float, y: float, u_prev: float, samples: int = 1):
-        """One tick; ``samples`` = plant samples since the last tick (0: ``y`` is not new)."""
+        """One tick; ``samples`` = plant samples since the last tick (always 1 in lockstep).
+
+        In realtime, 0 means the plant has not sampled since the last tick (its process
+        was not scheduled): the plant's time stood still, so the estimate is held and the
+        tick not judged (counted in ``monitor.missing``). 2 or more mean this tick came
+        late: the core integrates over ``samples * dt``. The residual is judged only on a
+        tick with one new sample after another such tick (else counted in ``irregular``);
+        range and finiteness are checked on every tick with a new sample.
+        """
+        if samples <= 0:
+            self.monitor.update(None, None)
+            self._steady = False
+            return self.x_hat
+        steady, self._steady = self._steady and samples == 1, samples == 1
+        if not steady:
+            self.irregular += 1
+        dt = dt * samples
         if math.isfinite(u_prev) and abs(u_prev) > self.v_supply:
             self.clamped += 1
             u_prev = math.copysign(self.v_supply, u_prev)
         ok = self.monitor.in_range(y)
         if not ok or not math.isfinite(u_prev):
             self.rejected += 1
-        started = self._last is not None
-        pred = predicted_angle(self._last, dt, samples) if started and dt > 0.0 else None
-        if samples > 0 or started:             # before the first sample nothing is missing
-            self.monitor.update(y if samples > 0 else None, pred)
+        pred = (predicted_angle(self._last, dt)
+                if steady and self._last is not None and dt > 0.0 else None)
+        self.monitor.update(y, pred)
         x = self.core.update(dt, y if ok else math.nan, u_prev)
         if ok and math.isfinite(u_prev):
             self._last = (float(x[0]), float(x[1]))

@@ -1,0 +1,82 @@
+"""Lockstep speed: simulated seconds per wall second, through ROS and on the pure cores.
+
+Runs the paper scenario (10 s simulated at 1 kHz) in lockstep with every node and the
+recorder (``etv-run --mode lockstep``), in one process and, with ``--processes many``,
+each node its own process; then the same closed loop on the pure cores without ROS
+(:func:`ros_ws.simulate.simulate`, bit-for-bit the same signals). Prints the speeds,
+their ratio, and whether the goal (>= 5 x real time) is met. Wall time counts from
+the first tick to the last answer (start-up and discovery excluded).
+
+Run: .venv/bin/python benchmarks/bench_lockstep.py [--duration 10] [--repeats 3]
+     [--processes one|many|both]
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+GOAL = 5.0
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--duration", type=float, default=10.0, help="simulated seconds (default 10)")
+    ap.add_argument("--repeats", type=int, default=3, help="repeats; medians reported")
+    ap.add_argument("--processes", choices=("one", "many", "both"), default="both")
+    ap.add_argument("--domain-id", type=int, default=100 + os.getpid() % 90)
+    args = ap.parse_args(argv)
+
+    from ros_ws.env import prepare_ros_env
+    prepare_ros_env()
+    from ros_ws.gains import load_gains
+    from ros_ws.run import run
+    from ros_ws.scenario import load_scenario
+    from ros_ws.simulate import simulate
+
+    scenario = load_scenario("paper").with_overrides(duration=args.duration)
+    layouts = ["one", "many"] if args.processes == "both" else [args.processes]
+    tmp = Path(tempfile.mkdtemp(prefix="etv-bench-lockstep-"))
+    speeds = {layout: [] for layout in layouts}
+    core_speeds = []
+    try:
+        gains = None
+        for i in range(args.repeats):
+            for layout in layouts:
+                result = run(scenario, "lockstep", layout, tmp / f"{layout}-{i}",
+                             domain_id=args.domain_id, progress=False)
+                speeds[layout].append(result.speed)
+                print(f"  ROS lockstep, processes={layout}: {result.sim_time:.1f} s simulated in "
+                      f"{result.wall_time:.2f} s wall = {result.speed:.2f} x real time "
+                      f"({result.ticks} ticks)", flush=True)
+                gains = gains or load_gains(result.bag / "gains.yaml")
+            t0 = time.perf_counter()
+            simulate(scenario, gains)
+            wall = time.perf_counter() - t0
+            core_speeds.append(scenario.duration / wall)
+            print(f"  pure cores (no ROS): {scenario.duration:.1f} s simulated in {wall:.2f} s "
+                  f"wall = {core_speeds[-1]:.2f} x real time", flush=True)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    core = statistics.median(core_speeds)
+    print(f"lockstep, paper scenario ({args.duration:g} s at {scenario.rate_hz:g} Hz), "
+          f"median of {args.repeats}:")
+    for layout in layouts:
+        s = statistics.median(speeds[layout])
+        print(f"  ROS, processes={layout:<5} {s:6.2f} x real time   "
+              f"(goal >= {GOAL:g}: {'met' if s >= GOAL else 'NOT met'})")
+    print(f"  pure cores         {core:6.2f} x real time")
+    for layout in layouts:
+        s = statistics.median(speeds[layout])
+        print(f"  ratio ROS/cores, processes={layout}: {s / core:.2f}  "
+              f"(ROS adds {1e3 / s - 1e3 / core:.0f} us per 1 ms tick to the cores' "
+              f"{1e3 / core:.0f} us)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
