@@ -3,7 +3,7 @@ and with the plant's parameters 20 % off the values the gains were designed for.
 
 Runs the pure cores in the lockstep tick order (bit-for-bit what `etv-run --mode
 lockstep` records; tests/test_run.py checks that). Usage:
-    python benchmarks/bench_closed_loop.py [--seed N] [--json]
+    python benchmarks/bench_closed_loop.py [--seed N] [--json] [--no-fault-monitor]
 """
 from __future__ import annotations
 
@@ -42,6 +42,8 @@ def main() -> int:
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--no-fault-monitor", action="store_true",
+                    help="disable the observer's sensor-fault monitor (residual.enabled false)")
     opts = ap.parse_args()
     base = load_scenario("paper").with_overrides(seed=opts.seed)
     gains = loop_gains(base.params)
@@ -51,6 +53,9 @@ def main() -> int:
     results = {}
     for name, change in variants(nominal).items():
         sections = {**base.sections, "plant": {**plant, **change}}
+        if opts.no_fault_monitor:
+            sections["observer"] = {**base.sections.get("observer", {}),
+                                    "residual.enabled": False}
         scenario = dataclasses.replace(base, sections=sections)
         t0 = time.perf_counter()
         sig = simulate(scenario, gains)

@@ -92,14 +92,15 @@ def test_yaml_text_as_yaml_cpp_emits_it(bag):
     assert ("  topics_with_message_count:\n    - topic_metadata:\n"
             "        name: /etv/reference\n        type: std_msgs/msg/Float64\n"
             "        serialization_format: cdr\n        offered_qos_profiles:\n"
-            "          - history: keep_last\n            depth: 100\n") in text
+            f"          - history: keep_last\n            depth: {contract.QOS.depth}\n") in text
     assert '  compression_format: ""\n  compression_mode: ""\n' in text
     assert text.endswith("  custom_data: ~\n  ros_distro: jazzy")
 
 
 def test_channel_qos_string_is_rosbag2s():
     assert dump_qos_profiles(QOS) == (
-        "- history: keep_last\n  depth: 100\n  reliability: reliable\n  durability: volatile\n"
+        f"- history: keep_last\n  depth: {contract.QOS.depth}\n  reliability: reliable\n"
+        "  durability: volatile\n"
         "  deadline:\n    sec: 9223372036\n    nsec: 854775807\n"
         "  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n"
         "  liveliness: automatic\n"

@@ -45,7 +45,7 @@ class QosSpec:
     """The one QoS profile of the suite, independent of rclpy."""
 
     history: str = "keep_last"
-    depth: int = 100
+    depth: int = 1000   # a lagging recorder process must not lose samples (reliable, keep_last)
     reliability: str = "reliable"
     durability: str = "volatile"
 
