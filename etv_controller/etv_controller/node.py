@@ -20,7 +20,6 @@ reference is held (it is a set-point).
 from __future__ import annotations
 
 import math
-import sys
 
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
@@ -126,14 +125,6 @@ class ControllerNode(Node):
 
 def main(argv=None) -> int:
     """Run the controller node (``etv-controller --help``)."""
-    import argparse
-
-    from ros_ws.entry import run_node
-    argv = sys.argv if argv is None else argv
-    parser = argparse.ArgumentParser(
-        prog="etv-controller", description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-        epilog="parameters: gains_file, params, " + ", ".join(SPECS) + ", lockstep, rate_hz "
-               "(--ros-args -p NAME:=VALUE or --params-file FILE)")
-    parser.parse_args([a for a in argv[1:] if a in ("-h", "--help")])
-    return run_node(lambda _rest: ControllerNode(), argv)
+    from ros_ws.entry import node_main
+    return node_main("etv-controller", __doc__,
+                     ["gains_file", "params", *SPECS, "lockstep", "rate_hz"], ControllerNode, argv)

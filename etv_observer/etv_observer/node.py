@@ -21,7 +21,6 @@ start-up for ``params``, on the same topics.
 from __future__ import annotations
 
 import math
-import sys
 
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
@@ -149,14 +148,7 @@ class ObserverNode(Node):
 
 def main(argv=None) -> int:
     """Run the observer node (``etv-observer --help``)."""
-    import argparse
-
-    from ros_ws.entry import run_node
-    argv = sys.argv if argv is None else argv
-    parser = argparse.ArgumentParser(
-        prog="etv-observer", description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-        epilog="parameters: gains_file, params, strategy, lockstep, rate_hz "
-               "(--ros-args -p NAME:=VALUE or --params-file FILE)")
-    parser.parse_args([a for a in argv[1:] if a in ("-h", "--help")])
-    return run_node(lambda _rest: ObserverNode(), argv)
+    from ros_ws.entry import node_main
+    return node_main("etv-observer", __doc__,
+                     ["gains_file", "params", "strategy", *("residual." + k for k in RESIDUAL_SPECS),
+                      "lockstep", "rate_hz"], ObserverNode, argv)

@@ -162,27 +162,9 @@ class PlantNode(Node):
 
 def main(argv=None) -> int:
     """Run the plant node (``etv-plant --help`` for options)."""
-    import argparse
-    import sys
-
-    from ros_ws.entry import run_node
-
-    argv = sys.argv if argv is None else argv
-    parser = argparse.ArgumentParser(
-        prog="etv-plant", description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-        epilog="Parameters: " + ", ".join(list(PHYSICAL_SPECS)
-                                           + ["disturbance." + k for k in DISTURBANCE_SPECS]
-                                           + ["sensor." + k for k in SENSOR_SPECS]
-                                           + ["fault." + k for k in FAULT_SPECS]
-                                           + ["watchdog_timeout", "theta_init", "lockstep",
-                                              "rate_hz"]))
-
-    def make(rest):
-        parser.parse_args(rest)
-        return PlantNode()
-
-    if any(a in ("-h", "--help") for a in argv[1:]):
-        parser.print_help()
-        return 0
-    return run_node(make, argv)
+    from ros_ws.entry import node_main
+    return node_main("etv-plant", __doc__,
+                     list(PHYSICAL_SPECS) + ["disturbance." + k for k in DISTURBANCE_SPECS]
+                     + ["sensor." + k for k in SENSOR_SPECS] + ["fault." + k for k in FAULT_SPECS]
+                     + ["watchdog_timeout", "theta_init", "wait_for_command", "lockstep",
+                        "rate_hz"], PlantNode, argv)

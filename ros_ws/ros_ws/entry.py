@@ -59,6 +59,22 @@ def run_node(make_node: Callable, args: list[str] | None = None) -> int:
     return 0
 
 
+def node_main(prog: str, description: str, parameters: list[str], make_node: Callable,
+              argv: list[str] | None = None) -> int:
+    """``main()`` of a node entry point: ``--help`` explains and lists the parameters,
+    anything else goes to :func:`run_node` (``--ros-args ...`` included)."""
+    import argparse
+    argv = sys.argv if argv is None else argv
+    parser = argparse.ArgumentParser(
+        prog=prog, description=description, formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="parameters (--ros-args -p NAME:=VALUE or --params-file FILE): "
+               + ", ".join(parameters))
+    if any(a in ("-h", "--help") for a in argv[1:]):
+        parser.print_help()
+        return 0
+    return run_node(lambda rest: (parser.parse_args(rest), make_node())[1], argv)
+
+
 def make_executor(context=None):
     """The suite's executor: rclpy's EventsExecutor (about 10x the message rate of
     SingleThreadedExecutor here). Its ``spin()`` never returns in rclpy 7.1.6, so

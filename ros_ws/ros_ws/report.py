@@ -220,7 +220,7 @@ def _settle_str(m: Measured) -> str:
 
 
 def claims(ms: dict[str, Measured], floors: dict, facts: dict, ev) -> list[Claim]:
-    ts, sw, pid = ms["ts-pdc"], ms["switched-uio"], ms["pid"]
+    ts, sw = ms["ts-pdc"], ms["switched-uio"]
     out = []
     vals = {k: _settle_str(m) for k, m in ms.items()}
     fl = [f for f in floors.values() if f]
