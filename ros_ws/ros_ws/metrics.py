@@ -290,6 +290,20 @@ def _diagnostics(bag) -> dict:
     return last
 
 
+def find_perturbation(bag, t, sig, given: float | None = None) -> tuple[float | None, str]:
+    """The perturbation time and where it came from: ``given``, ``recorded`` by
+    ``etv-run`` in the bag's custom_data, or ``detected`` as a step in
+    ``/etv/truth/disturbance`` (only for bags ``etv-run`` did not write)."""
+    if given is not None:
+        return given, "given"
+    if "perturbation_time" in bag.custom_data:
+        tp = float(bag.custom_data["perturbation_time"])
+        return (tp, "recorded") if t.size and tp < t[-1] else (None, "after the run")
+    if "scenario" not in bag.custom_data and contract.TRUTH_DISTURBANCE in sig:
+        return detect_step(t, sig[contract.TRUTH_DISTURBANCE]), "detected"
+    return None, "none"
+
+
 def bag_metrics(bag, band: float = 0.02, perturbation_time: float | None = None,
                 base: str = "auto", min_step: float | None = None) -> dict:
     """Every figure of one bag, as a JSON-ready dict (``None`` where a topic is missing)."""
@@ -307,14 +321,7 @@ def bag_metrics(bag, band: float = 0.02, perturbation_time: float | None = None,
               "observer": None, "perturbation": None, "loop_timing": None,
               "diagnostics": _diagnostics(bag)}
     ref = sig.get(contract.REFERENCE)
-    tp, source = perturbation_time, "given"
-    if tp is None and "perturbation_time" in bag.custom_data:
-        tp, source = float(bag.custom_data["perturbation_time"]), "recorded"
-        if t.size == 0 or tp >= t[-1]:
-            tp = None                      # the run ended before the perturbation
-    recorded_by_run = "scenario" in bag.custom_data    # etv-run records any perturbation
-    if tp is None and not recorded_by_run and contract.TRUTH_DISTURBANCE in sig:
-        tp, source = detect_step(t, sig[contract.TRUTH_DISTURBANCE]), "detected"
+    tp, source = find_perturbation(bag, t, sig, perturbation_time)
     edges = []
     if ref is not None:
         e = ref - y

@@ -7,8 +7,9 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
 from . import contract  # noqa: E402
-from .metrics import aligned_signals, detect_step  # noqa: E402
+from .metrics import aligned_signals, find_perturbation  # noqa: E402
 
 _LABELS = {
     contract.REFERENCE: r"reference $y_d$",
@@ -88,13 +89,17 @@ def plot_bag(bag, out_dir, base: str = "auto", perturbation_time: float | None =
     _lines(ax, t, sig, [contract.TRUTH_VELOCITY, contract.ESTIMATE_VELOCITY])
     paths.append(_save(fig, out / "fig7_velocity.png"))
 
-    tp = perturbation_time
-    if tp is None and contract.TRUTH_DISTURBANCE in sig:
-        tp = detect_step(t, sig[contract.TRUTH_DISTURBANCE])
+    tp, _ = find_perturbation(bag, t, sig, perturbation_time)
     fig, ax = _figure("Fig. 8: response to the step perturbation" + suffix, "angle [rad]")
-    _lines(ax, t, sig, [contract.REFERENCE, contract.ANGLE], ref_style)
+    _lines(ax, t, sig, [contract.REFERENCE, contract.ANGLE, contract.TRUTH_ANGLE], ref_style)
     if tp is not None:
         ax.axvline(tp, color="r", lw=0.8, ls=":", label=f"perturbation, t = {tp:.3f} s")
+        ax.set_xlim(tp - 0.05, tp + 0.25)          # zoom on the knock and the recovery
+        window = (t >= tp - 0.05) & (t <= tp + 0.25)
+        if window.any() and contract.TRUTH_ANGLE in sig:
+            seg = sig[contract.TRUTH_ANGLE][window]
+            pad = 0.1 * (np.ptp(seg) or 0.01)
+            ax.set_ylim(seg.min() - pad, seg.max() + pad)
         ax.legend(loc="best", fontsize="small")
     else:
         ax.set_title(ax.get_title() + " - no perturbation found")

@@ -139,10 +139,11 @@ class _Progress:
             return
         self.last = now
         wall = now - self.t0
-        print(f"\r  {sim:6.2f} / {self.total:.2f} s simulated, "
-              f"{sim / wall if wall > 0 else 0.0:5.2f} x real time", end="", file=sys.stderr,
-              flush=True)
-        if force:
+        tty = sys.stderr.isatty()         # redraw one line on a terminal, else one per report
+        print(f"{chr(13) if tty else ''}  {sim:6.2f} / {self.total:.2f} s simulated, "
+              f"{sim / wall if wall > 0 else 0.0:5.2f} x real time", end="" if tty else "\n",
+              file=sys.stderr, flush=True)
+        if force and tty:
             print(file=sys.stderr)
 
 
