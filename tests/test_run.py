@@ -22,6 +22,14 @@ from conftest import next_domain_id
 PAPER = load_scenario("paper")
 
 
+def _median_tracking_error(bag) -> float:
+    """Median |y_d - theta| with the reference held at the angle's receive times (realtime
+    runs: the nodes' clocks start apart, so PWM edges fall anywhere in the window)."""
+    ref, angle = bag.topics[contract.REFERENCE], bag.topics[contract.TRUTH_ANGLE]
+    at = np.clip(np.searchsorted(ref.log_time, angle.log_time) - 1, 0, len(ref.values) - 1)
+    return float(np.median(np.abs(ref.values[at] - angle.values)))
+
+
 def _values(bag_dir):
     bag = read_bag(bag_dir)
     return {t: bag.topics[t].values for t in contract.DATA_TOPICS}
@@ -61,7 +69,8 @@ def test_realtime_in_process_runs_and_records_everything(tmp_path):
     counts = {t: len(bag.topics[t].values) for t in contract.DATA_TOPICS}
     assert min(counts.values()) > 300          # ~1000 ticks on a loaded 2-core machine
     angle = bag.topics[contract.TRUTH_ANGLE].values
-    assert angle[-1] == pytest.approx(np.pi / 2, abs=0.05)   # the loop closed in realtime
+    assert _median_tracking_error(bag) < 0.01                # the loop closed in realtime
+    assert np.ptp(angle) > 1.0                               # ... and moved the plate
 
 
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])
@@ -78,8 +87,11 @@ def test_many_processes(tmp_path, mode):
     angle = bag.topics[contract.TRUTH_ANGLE].values
     if mode == "lockstep":
         assert all(len(bag.topics[t].values) == 1000 for t in contract.DATA_TOPICS)
-    # in realtime each process starts its own clock, so compare with the recorded reference
-    assert angle[-1] == pytest.approx(bag.topics[contract.REFERENCE].values[-1], abs=0.05)
+        assert angle[-1] == pytest.approx(np.pi / 2, abs=0.05)
+    else:
+        # each process starts its own clock, so the PWM edges fall anywhere in the window:
+        # compare with the recorded reference, held at the angle's receive times
+        assert _median_tracking_error(bag) < 0.01
 
 
 def test_cli_errors_are_one_line(tmp_path, capsys):
