@@ -199,16 +199,7 @@ def run_in_process(scenario: Scenario, out: Path, lockstep: bool, domain_id: int
             executor.add_node(master)
             _wait_matched(executor, nodes + [master], time.monotonic() + START_TIMEOUT)
             t0 = time.monotonic()
-            master.start()
-            last, last_change = -1, time.monotonic()
-            while not master.done:
-                executor.spin_once(timeout_sec=0.1)
-                if master.answered != last:
-                    last, last_change = master.answered, time.monotonic()
-                elif time.monotonic() - last_change > STALL_TIMEOUT:
-                    raise RunError(f"lockstep stalled at tick {master.answered}")
-                show(master.sim_time)
-            ticks = master.answered
+            ticks = _drive_lockstep(executor, master, show)
         else:
             _wait_matched(executor, nodes, time.monotonic() + START_TIMEOUT)
             t0 = time.monotonic()
@@ -239,6 +230,23 @@ def _init(ctx, domain_id: int) -> None:
     import rclpy
     from rclpy.signals import SignalHandlerOptions
     rclpy.init(context=ctx, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
+
+
+def _drive_lockstep(executor, master, show, check=lambda: None) -> int:
+    """Start the clock and spin until every tick is answered; ``check`` runs while a tick
+    is pending (e.g. that the node processes are alive). Returns the ticks answered."""
+    master.start()
+    last, last_change = -1, time.monotonic()
+    while not master.done:
+        executor.spin_once(timeout_sec=0.1)
+        if master.answered != last:
+            last, last_change = master.answered, time.monotonic()
+        else:
+            check()
+            if time.monotonic() - last_change > STALL_TIMEOUT:
+                raise RunError(f"lockstep stalled at tick {master.answered}")
+        show(master.sim_time)
+    return master.answered
 
 
 def _answer_topic(scenario: Scenario) -> str:
@@ -325,18 +333,7 @@ def run_processes(scenario: Scenario, out: Path, lockstep: bool, domain_id: int,
             while time.monotonic() < settle:
                 executor.spin_once(timeout_sec=0.05)
             t0 = time.monotonic()
-            master.start()
-            last, last_change = -1, time.monotonic()
-            while not master.done:
-                executor.spin_once(timeout_sec=0.1)
-                if master.answered != last:
-                    last, last_change = master.answered, time.monotonic()
-                else:
-                    _check_alive(procs)
-                    if time.monotonic() - last_change > STALL_TIMEOUT:
-                        raise RunError(f"lockstep stalled at tick {master.answered}")
-                show(master.sim_time)
-            ticks = master.answered
+            ticks = _drive_lockstep(executor, master, show, lambda: _check_alive(procs))
         else:
             watcher = rclpy.create_node("etv_run_watch", context=ctx)
             executor.add_node(watcher)
