@@ -59,6 +59,16 @@ class ControllerConfig:
             raise ParameterError("v_supply must be > 0")
 
 
+def conditional_integral(z: float, e: float, u: float, dt: float, config) -> float:
+    """The integrator after one tick: integrates ``e`` only inside ``integral_zone`` and
+    while ``u`` is not saturated (anti-windup), resets outside the zone."""
+    if abs(e) >= config.integral_zone:
+        return 0.0
+    if abs(u) < config.v_supply:
+        return z + config.ki * e * dt
+    return z
+
+
 class PDCController:
     """Estimated-state feedback blended by the T-S weights, eq. (21)."""
 
@@ -111,10 +121,6 @@ class PDCController:
         h_ref = self._weights(y_d, 0.0)
         u_ff = -(self._a21 * (y_d - self._x10) + float(h_ref @ self._f2)) / self._b
         u = u_fb + u_ff + self.z
-        e = y_d - x1
-        if abs(e) < self.config.integral_zone and abs(u) < vs:
-            self.z += self.config.ki * e * dt
-        elif abs(e) >= self.config.integral_zone:
-            self.z = 0.0
+        self.z = conditional_integral(self.z, y_d - x1, u, dt, self.config)
         self.u = min(max(u, -vs), vs)
         return self.u

@@ -51,9 +51,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import block_diag, expm
 
+from etv_controller.pdc import conditional_integral
 from etv_plant.errors import DesignError, ParameterError, RankConditionError
 from etv_plant.parameters import PhysicalParams, ReducedParams, load_parameter_set
-from etv_plant.ts_model import (DEFAULT_D, DEFAULT_MARGIN, SOLVE_MARGIN_FACTOR, Certificate,
+from etv_plant.ts_model import (fmt_eigs, fmt_matrix, DEFAULT_D, DEFAULT_MARGIN, SOLVE_MARGIN_FACTOR, Certificate,
                                 EqualityCheck, certified_decay, lmi_check, solve_sdp)
 
 MODES = ("below", "above")
@@ -411,29 +412,19 @@ class SwitchedDesign:
                  f"theta0 = {m.theta0:g} rad"]
         for q in range(2):
             lines.append(f"  {MODES[q]:5}: a21 = {m.a21[q]:.5g} 1/s^2 (fit over "
-                         f"{m.widths[q]:.4g} rad), eig(A) = {_eigs(np.linalg.eigvals(m.A[q]))}")
-        lines.append(f"UIO: H = {_fmt(o.H.ravel())}, beta = {o.beta:g} (certified "
-                     f"{o.decay_rate:.4g}), fixed {_eigs([z for f in o.fixed_eigs for z in f])}")
+                         f"{m.widths[q]:.4g} rad), eig(A) = {fmt_eigs(np.linalg.eigvals(m.A[q]))}")
+        lines.append(f"UIO: H = {fmt_matrix(o.H.ravel())}, beta = {o.beta:g} (certified "
+                     f"{o.decay_rate:.4g}), fixed {fmt_eigs([z for f in o.fixed_eigs for z in f])}")
         for q in range(2):
-            lines.append(f"  {MODES[q]:5}: K1 = {_fmt(o.K1[q].ravel())}, K = "
-                         f"{_fmt(o.K[q].ravel())}, eig(F) = {_eigs(o.eigs[q])}")
+            lines.append(f"  {MODES[q]:5}: K1 = {fmt_matrix(o.K1[q].ravel())}, K = "
+                         f"{fmt_matrix(o.K[q].ravel())}, eig(F) = {fmt_eigs(o.eigs[q])}")
         box = [round(float(v), 6) for v in f.region]
         lines.append(f"feedback: alpha = {f.alpha:g} (certified {f.decay_rate:.4g}), peak "
                      f"|K xi| = {f.peak_voltage:.3g} V on the box {box}")
         for q in range(2):
-            lines.append(f"  {MODES[q]:5}: K = {_fmt(f.K[q].ravel())}, eig = "
-                         f"{_eigs(f.closed_loop_eigs[q])}")
+            lines.append(f"  {MODES[q]:5}: K = {fmt_matrix(f.K[q].ravel())}, eig = "
+                         f"{fmt_eigs(f.closed_loop_eigs[q])}")
         return "\n".join(lines)
-
-
-def _fmt(a) -> str:
-    return np.array2string(np.asarray(a), precision=5, suppress_small=True,
-                           separator=", ").replace("\n", "")
-
-
-def _eigs(zs) -> str:
-    return ", ".join(f"{z.real:.4g}" + (f"{z.imag:+.3g}j" if abs(z.imag) > 1e-9 else "")
-                     for z in zs)
 
 
 _CACHE: dict = {}
@@ -560,10 +551,6 @@ class SwitchedController:
         u = (self._m.hold_voltage(y_d) - float(self._K[q] @ np.array([x1 - y_d, x2]))
              + self.z)
         vs = self.config.v_supply
-        e = y_d - x1
-        if abs(e) < self.config.integral_zone and abs(u) < vs:
-            self.z += self.config.ki * e * dt
-        elif abs(e) >= self.config.integral_zone:
-            self.z = 0.0
+        self.z = conditional_integral(self.z, y_d - x1, u, dt, self.config)
         self.u = min(max(u, -vs), vs)
         return self.u

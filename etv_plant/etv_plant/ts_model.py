@@ -293,3 +293,14 @@ def solve_sdp(problem, what: str) -> float:
         raise DesignError(f"{what}: no solution (Clarabel status: {problem.status})")
     return elapsed
 
+
+def fmt_matrix(a) -> str:
+    """A matrix on one line, 5 significant digits (for design summaries)."""
+    return np.array2string(np.asarray(a), precision=5, suppress_small=True,
+                           separator=", ").replace("\n", "")
+
+
+def fmt_eigs(zs) -> str:
+    """Eigenvalues as ``-1.5, -2+3j`` (for design summaries)."""
+    return ", ".join(f"{z.real:.4g}" + (f"{z.imag:+.3g}j" if abs(z.imag) > 1e-9 else "")
+                     for z in zs)

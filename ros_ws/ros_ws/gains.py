@@ -21,7 +21,7 @@ from etv_controller.pdc_design import DEFAULT_ALPHA, PDCDesign, design_pdc
 from etv_observer.nuio_design import NUIODesign, design_nuio
 from etv_plant.errors import ParameterError
 from etv_plant.parameters import PhysicalParams, ReducedParams, load_parameter_set
-from etv_plant.ts_model import (DEFAULT_D, DEFAULT_MARGIN, DEFAULT_REGION, MEMBERSHIPS, VARIANTS,
+from etv_plant.ts_model import (fmt_eigs, fmt_matrix, DEFAULT_D, DEFAULT_MARGIN, DEFAULT_REGION, MEMBERSHIPS, VARIANTS,
                                 Membership, TSModel, build_ts_model)
 
 from . import contract
@@ -110,19 +110,19 @@ class Design:
                  f"PDC: alpha = {p.alpha:g} 1/s (certified {p.decay_rate:.4g}), peak |K x| = "
                  f"{p.peak_voltage:.3g} V over the box {[round(v, 4) for v in p.region]}"
                  + (f" (bound {p.u_max:.3g} V)" if p.u_max is not None else " (no bound)"),
-                 "  K_i = " + ("; ".join(_fmt(k) for k in p.K) if len(distinct) > 1
-                               else f"{_fmt(p.K[0])} (all rules)"),
-                 "  eig(A_i - B K_i) = " + " | ".join(_eigs(e) for e in p.closed_loop_eigs),
+                 "  K_i = " + ("; ".join(fmt_matrix(k) for k in p.K) if len(distinct) > 1
+                               else f"{fmt_matrix(p.K[0])} (all rules)"),
+                 "  eig(A_i - B K_i) = " + " | ".join(fmt_eigs(e) for e in p.closed_loop_eigs),
                  "  (27) " + (f"imposed for {list(p.imposed_27)}" if p.imposed_27
                               else "redundant (equal B_i): implied by (26)"),
                  f"  max LMI eigenvalue {p.certificate.worst.max_eig_normalised:.3g} "
                  f"(normalised; {p.certificate.worst.name})",
                  f"NUIO: beta = {o.beta:.4g} 1/s (certified {o.decay_rate:.4g})"
                  + (f", poles in |lambda| < {o.radius:g}" if o.radius is not None else ""),
-                 f"  E = {_fmt(o.E.ravel())}, K_1 = {_fmt(o.K[0].ravel())}, "
-                 f"L_1 = {_fmt(o.L[0].ravel())}",
-                 "  eig(N_i) = " + " | ".join(_eigs(e) for e in o.eigs)
-                 + "; fixed by structure: " + " | ".join(_eigs(f) or "-" for f in o.fixed_eigs),
+                 f"  E = {fmt_matrix(o.E.ravel())}, K_1 = {fmt_matrix(o.K[0].ravel())}, "
+                 f"L_1 = {fmt_matrix(o.L[0].ravel())}",
+                 "  eig(N_i) = " + " | ".join(fmt_eigs(e) for e in o.eigs)
+                 + "; fixed by structure: " + " | ".join(fmt_eigs(f) or "-" for f in o.fixed_eigs),
                  f"  max LMI eigenvalue {o.certificate.worst.max_eig_normalised:.3g} "
                  f"(normalised; {o.certificate.worst.name})",
                  f"solve time {self.solve_time * 1e3:.0f} ms (PDC {p.solve_time * 1e3:.0f}, "
@@ -147,16 +147,6 @@ class Design:
                          "fixed_eigs": _complex_lists(o.fixed_eigs), "solve_time": o.solve_time,
                          "certificate": _cert_dict(o.certificate)},
                 "solve_time": self.solve_time}
-
-
-def _fmt(a) -> str:
-    return np.array2string(np.asarray(a), precision=5, suppress_small=True,
-                           separator=", ").replace("\n", "")
-
-
-def _eigs(zs) -> str:
-    return ", ".join(f"{z.real:.4g}" + (f"{z.imag:+.3g}j" if abs(z.imag) > 1e-9 else "")
-                     for z in zs)
 
 
 def _complex_lists(rows) -> list:
