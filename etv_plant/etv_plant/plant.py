@@ -33,9 +33,10 @@ from scipy.linalg import expm
 from .errors import ParameterError
 from .parameters import PhysicalParams
 
-BREAKAWAY_SPLIT = 8
-"""A sub-step in which the plate breaks away is finished in pieces of h / 8 (the
-breakaway instant is then placed within h / 16, about 3 us)."""
+BREAKAWAY_SPLIT = 32
+"""A sub-step in which the plate breaks away is finished in pieces of h / 32 (the
+breakaway instant is then placed within h / 64, under 1 us; with h / 8 the 10 s
+solve_ivp comparison grew from 5.6e-5 to 9.9e-5 rad)."""
 
 CAPTURE_VELOCITY = 0.05
 """[rad/s] below this speed a plate crossing theta0 is captured by the detent
@@ -257,7 +258,7 @@ class ThrottlePlant:
             self.stuck = False
             self._dir = 1.0 if i_inf > i_lim else -1.0
             # the rest of the sub-step in BREAKAWAY_SPLIT pieces, rounded, so only a few
-            # step lengths (h, h / 8, rarely h / 64) ever need a matrix exponential
+            # step lengths (h, h / 32, rarely smaller) ever need a matrix exponential
             piece = h / BREAKAWAY_SPLIT
             for _ in range(round((h - s) / piece)):
                 if self.stuck:
