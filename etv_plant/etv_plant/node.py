@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 
-from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from std_msgs.msg import Float64
 
@@ -99,7 +99,11 @@ class PlantNode(Node):
         self.faults = DataclassParams(self, faults or Faults(), FAULT_SPECS,
                                       prefix="fault.").value
         self.injector = FaultInjector(self.faults)
-        self.declare_parameter("watchdog_timeout", float(watchdog_timeout))
+        self.declare_parameter("watchdog_timeout", float(watchdog_timeout), ParameterDescriptor(
+            description="without a voltage command for this long the plant applies 0 V [s]",
+            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=10.0, step=0.0)]))
+        self._watchdog_timeout = self.get_parameter("watchdog_timeout").value
+        self.add_on_set_parameters_callback(self._on_watchdog_set)
         theta = self.physical.theta0 if theta_init is None else float(theta_init)
         self.declare_parameter("theta_init", theta)
         self.plant = ThrottlePlant(self.physical, self.disturbances, self.sensor,
@@ -120,6 +124,13 @@ class PlantNode(Node):
                              self.period, lockstep)
         self.health.watch(self.loop)
 
+    def _on_watchdog_set(self, params) -> SetParametersResult:
+        """Keep the 1 kHz step from reading the parameter every tick."""
+        for p in params:
+            if p.name == "watchdog_timeout":
+                self._watchdog_timeout = float(p.value)
+        return SetParametersResult(successful=True)
+
     def _step(self, tick: int, inputs) -> None:
         if self.loop.fresh[contract.VOLTAGE]:     # new since the last tick (lockstep: by index)
             self._silent_ticks = 0
@@ -134,7 +145,7 @@ class PlantNode(Node):
                 self.health.count("rejected_commands")
         else:
             self._silent_ticks += 1
-        timeout = self.get_parameter("watchdog_timeout").value
+        timeout = self._watchdog_timeout
         watchdog = self._silent_ticks * self.period > timeout
         if watchdog:
             self.health.count("watchdog_ticks")
