@@ -1,7 +1,7 @@
 """Per-step cost of each pure core, in microseconds (no ROS).
 
 Runs the paper scenario's closed loop on the cores in the lockstep tick order
-(:func:`ros_ws.simulate.simulate`'s order) and times every call: plant step +
+(:func:`etv_bringup.simulate.simulate`'s order) and times every call: plant step +
 sample, reference, observer update (the NUIO alone and behind the input checks and
 residual monitor the node runs), controller update (the PDC alone and behind the
 safe-fallback layer). Prints median, p99 and mean per call, and the ticks per
@@ -9,6 +9,7 @@ second the cores allow end to end.
 
 Run: .venv/bin/python benchmarks/bench_cores.py [--seconds 10] [--repeats 3]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -19,20 +20,26 @@ import numpy as np
 
 
 def one_run(seconds: float, gains, scenario):
+    from etv_bringup.simulate import build_cores
     from etv_controller.fallback import SafeController
     from etv_observer.residual import MonitoredObserver, ResidualConfig
-    from ros_ws.simulate import build_cores
 
     sc = scenario.with_overrides(duration=seconds)
     plant, reference, core, controller = build_cores(sc, gains)
     plate = gains.reduced_params()
-    observer = MonitoredObserver(core, ResidualConfig(), (plate.theta_min, plate.theta_max),
-                                 plate.v_supply)
+    observer = MonitoredObserver(
+        core, ResidualConfig(), (plate.theta_min, plate.theta_max), plate.v_supply
+    )
     safe = SafeController(controller, controller.config.fallback_ticks)
     dt = 1.0 / sc.rate_hz
     n = sc.ticks
-    names = ("plant step+sample", "reference", "observer (NUIO + checks + residual)",
-             "controller (PDC + fallback layer)", "tick total")
+    names = (
+        "plant step+sample",
+        "reference",
+        "observer (NUIO + checks + residual)",
+        "controller (PDC + fallback layer)",
+        "tick total",
+    )
     t = {k: np.empty(n) for k in names}
     clock = time.perf_counter_ns
     u = 0.0
@@ -53,6 +60,7 @@ def one_run(seconds: float, gains, scenario):
     # the bare NUIO and PDC on the same inputs, without the safety layers
     from etv_controller.pdc import ControllerConfig, PDCController
     from etv_observer.nuio import NUIO
+
     sc2 = scenario.with_overrides(duration=seconds)
     plant2, reference2, _, _ = build_cores(sc2, gains)
     nuio, pdc = NUIO(gains), PDCController(gains, ControllerConfig())
@@ -71,22 +79,29 @@ def one_run(seconds: float, gains, scenario):
         c = clock()
         t["observer: NUIO update alone"][k] = (b - a) / 1e3
         t["controller: PDC update alone"][k] = (c - b) / 1e3
-    return {name: v[1:] for name, v in t.items()}       # tick 0 is the dt == 0 start
+    return {name: v[1:] for name, v in t.items()}  # tick 0 is the dt == 0 start
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seconds", type=float, default=10.0,
-                    help="simulated seconds per repeat (default 10: the paper scenario)")
+    ap.add_argument(
+        "--seconds",
+        type=float,
+        default=10.0,
+        help="simulated seconds per repeat (default 10: the paper scenario)",
+    )
     ap.add_argument("--repeats", type=int, default=3, help="repeats; medians reported")
     args = ap.parse_args(argv)
-    from ros_ws.gains import loop_gains
-    from ros_ws.scenario import load_scenario
+    from etv_bringup.scenario import load_scenario
+    from etv_design.synthesis import loop_gains
+
     gains = loop_gains("dv-e5")
     scenario = load_scenario("paper")
     runs = [one_run(args.seconds, gains, scenario) for _ in range(args.repeats)]
-    print(f"per-step cost of the pure cores, paper scenario, {args.seconds:g} s at "
-          f"{scenario.rate_hz:g} Hz, median of {args.repeats} repeats [us]")
+    print(
+        f"per-step cost of the pure cores, paper scenario, {args.seconds:g} s at "
+        f"{scenario.rate_hz:g} Hz, median of {args.repeats} repeats [us]"
+    )
     print(f"  {'core':<40}{'median':>9}{'p99':>9}{'mean':>9}")
     for name in runs[0]:
         med = statistics.median(float(np.median(r[name])) for r in runs)
@@ -94,8 +109,10 @@ def main(argv=None) -> int:
         mean = statistics.median(float(np.mean(r[name])) for r in runs)
         print(f"  {name:<40}{med:9.1f}{p99:9.1f}{mean:9.1f}")
     total = statistics.median(float(np.mean(r["tick total"])) for r in runs)
-    print(f"closed loop on the cores: {1e6 / total:,.0f} ticks/s = {1e3 / total:.2f} x real time "
-          f"at 1 kHz (timing overhead included)")
+    print(
+        f"closed loop on the cores: {1e6 / total:,.0f} ticks/s = {1e3 / total:.2f} x real time "
+        f"at 1 kHz (timing overhead included)"
+    )
     return 0
 
 

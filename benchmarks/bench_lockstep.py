@@ -3,13 +3,14 @@
 Runs the paper scenario (10 s simulated at 1 kHz) in lockstep with every node and the
 recorder (``etv-run --mode lockstep``), in one process and, with ``--processes many``,
 each node its own process; then the same closed loop on the pure cores without ROS
-(:func:`ros_ws.simulate.simulate`, bit-for-bit the same signals). Prints the speeds,
+(:func:`etv_bringup.simulate.simulate`, bit-for-bit the same signals). Prints the speeds,
 their ratio, and whether the goal (>= 5 x real time) is met. Wall time counts from
 the first tick to the last answer (start-up and discovery excluded).
 
 Run: .venv/bin/python benchmarks/bench_lockstep.py [--duration 10] [--repeats 3]
      [--processes one|many|both]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -31,12 +32,13 @@ def main(argv=None) -> int:
     ap.add_argument("--domain-id", type=int, default=100 + os.getpid() % 90)
     args = ap.parse_args(argv)
 
-    from ros_ws.env import prepare_ros_env
+    from etv_ros.env import prepare_ros_env
+
     prepare_ros_env()
-    from ros_ws.gains import load_gains
-    from ros_ws.run import run
-    from ros_ws.scenario import load_scenario
-    from ros_ws.simulate import simulate
+    from etv_bringup.run import run
+    from etv_bringup.scenario import load_scenario
+    from etv_bringup.simulate import simulate
+    from etv_core.gains_format import load_gains
 
     scenario = load_scenario("paper").with_overrides(duration=args.duration)
     layouts = ["one", "many"] if args.processes == "both" else [args.processes]
@@ -47,34 +49,52 @@ def main(argv=None) -> int:
         gains = None
         for i in range(args.repeats):
             for layout in layouts:
-                result = run(scenario, "lockstep", layout, tmp / f"{layout}-{i}",
-                             domain_id=args.domain_id, progress=False)
+                result = run(
+                    scenario,
+                    "lockstep",
+                    layout,
+                    tmp / f"{layout}-{i}",
+                    domain_id=args.domain_id,
+                    progress=False,
+                )
                 speeds[layout].append(result.speed)
-                print(f"  ROS lockstep, processes={layout}: {result.sim_time:.1f} s simulated in "
-                      f"{result.wall_time:.2f} s wall = {result.speed:.2f} x real time "
-                      f"({result.ticks} ticks)", flush=True)
+                print(
+                    f"  ROS lockstep, processes={layout}: {result.sim_time:.1f} s simulated in "
+                    f"{result.wall_time:.2f} s wall = {result.speed:.2f} x real time "
+                    f"({result.ticks} ticks)",
+                    flush=True,
+                )
                 gains = gains or load_gains(result.bag / "gains.yaml")
             t0 = time.perf_counter()
             simulate(scenario, gains)
             wall = time.perf_counter() - t0
             core_speeds.append(scenario.duration / wall)
-            print(f"  pure cores (no ROS): {scenario.duration:.1f} s simulated in {wall:.2f} s "
-                  f"wall = {core_speeds[-1]:.2f} x real time", flush=True)
+            print(
+                f"  pure cores (no ROS): {scenario.duration:.1f} s simulated in {wall:.2f} s "
+                f"wall = {core_speeds[-1]:.2f} x real time",
+                flush=True,
+            )
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     core = statistics.median(core_speeds)
-    print(f"lockstep, paper scenario ({args.duration:g} s at {scenario.rate_hz:g} Hz), "
-          f"median of {args.repeats}:")
+    print(
+        f"lockstep, paper scenario ({args.duration:g} s at {scenario.rate_hz:g} Hz), "
+        f"median of {args.repeats}:"
+    )
     for layout in layouts:
         s = statistics.median(speeds[layout])
-        print(f"  ROS, processes={layout:<5} {s:6.2f} x real time   "
-              f"(goal >= {GOAL:g}: {'met' if s >= GOAL else 'NOT met'})")
+        print(
+            f"  ROS, processes={layout:<5} {s:6.2f} x real time   "
+            f"(goal >= {GOAL:g}: {'met' if s >= GOAL else 'NOT met'})"
+        )
     print(f"  pure cores         {core:6.2f} x real time")
     for layout in layouts:
         s = statistics.median(speeds[layout])
-        print(f"  ratio ROS/cores, processes={layout}: {s / core:.2f}  "
-              f"(ROS adds {1e3 / s - 1e3 / core:.0f} us per 1 ms tick to the cores' "
-              f"{1e3 / core:.0f} us)")
+        print(
+            f"  ratio ROS/cores, processes={layout}: {s / core:.2f}  "
+            f"(ROS adds {1e3 / s - 1e3 / core:.0f} us per 1 ms tick to the cores' "
+            f"{1e3 / core:.0f} us)"
+        )
     return 0
 
 

@@ -8,7 +8,7 @@ then reads the bag and prints:
 * per node (plant, observer, controller): ticks, deadline misses (timer periods that
   got no callback before the next release, as % of releases), timer jitter (callback
   start minus release time) p50/p99/max, step cost p50/p99: the nodes' own
-  :class:`ros_ws.timing.TickTiming` figures from their last ``/diagnostics`` report;
+  :class:`etv_ros.timing.TickTiming` figures from their last ``/diagnostics`` report;
 * end-to-end latency from a measurement to the command computed from it: for each
   ``/etv/voltage`` message, the estimate the controller used is the latest one that had
   arrived when the command was published, and the angle the observer used the latest one
@@ -27,6 +27,7 @@ Goals: deadline misses <= 0.1 %, p99 jitter <= 0.5 ms, zero recorded messages lo
 Run: .venv/bin/python benchmarks/bench_realtime.py [--seconds 60] [--processes one|many]
      [--hog] [--keep DIR]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -46,7 +47,8 @@ NODES = ("/etv_plant", "/etv_observer", "/etv_controller")
 
 
 def last_statuses(bag) -> dict[str, dict]:
-    from ros_ws import contract
+    from etv_core import contract
+
     out = {}
     for msg in bag.topics[contract.DIAGNOSTICS].messages:
         for s in msg.status:
@@ -56,22 +58,24 @@ def last_statuses(bag) -> dict[str, dict]:
 
 def chain_latency(bag, skip_s: float = 1.0) -> np.ndarray:
     """Measurement-to-command latency [us] per command (see the module docstring)."""
-    from ros_ws import contract
+    from etv_core import contract
+
     y, x, u = (bag.topics[t] for t in (contract.ANGLE, contract.ESTIMATE_ANGLE, contract.VOLTAGE))
 
     def arrival(d):
         delay = np.median(d.log_time - d.publish_time)
         return d.publish_time + int(delay)
+
     y_arr, x_arr = arrival(y), arrival(x)
     y_order, x_order = np.argsort(y_arr), np.argsort(x_arr)
     y_arr, y_pub = y_arr[y_order], y.publish_time[y_order]
     x_arr, x_pub = x_arr[x_order], x.publish_time[x_order]
     t0 = min(int(y.publish_time.min()), int(u.publish_time.min())) + int(skip_s * 1e9)
     u_pub = np.sort(u.publish_time[u.publish_time > t0])
-    xi = np.searchsorted(x_arr, u_pub, side="right") - 1        # estimate used by each command
+    xi = np.searchsorted(x_arr, u_pub, side="right") - 1  # estimate used by each command
     ok = xi >= 0
     u_pub, xi = u_pub[ok], xi[ok]
-    yi = np.searchsorted(y_arr, x_pub[xi], side="right") - 1    # angle used by that estimate
+    yi = np.searchsorted(y_arr, x_pub[xi], side="right") - 1  # angle used by that estimate
     ok = yi >= 0
     return (u_pub[ok] - y_pub[yi[ok]]) / 1e3
 
@@ -91,12 +95,13 @@ def main(argv=None) -> int:
     ap.add_argument("--keep", type=Path, help="keep the bag in this directory")
     args = ap.parse_args(argv)
 
-    from ros_ws.env import prepare_ros_env
+    from etv_ros.env import prepare_ros_env
+
     prepare_ros_env()
-    from ros_ws import contract
-    from ros_ws.bag_reader import read_bag
-    from ros_ws.run import run
-    from ros_ws.scenario import load_scenario
+    from etv_bag.bag_reader import read_bag
+    from etv_bringup.run import run
+    from etv_bringup.scenario import load_scenario
+    from etv_core import contract
 
     scenario = load_scenario(args.scenario).with_overrides(duration=args.seconds)
     tmp = None
@@ -106,18 +111,21 @@ def main(argv=None) -> int:
         tmp = Path(tempfile.mkdtemp(prefix="etv-bench-rt-"))
         out = tmp / "bag"
     hog = start_hog() if args.hog else None
-    import ros_ws.run as run_module
+    import etv_bringup.run as run_module
+
     exact: dict = {}
     drain = run_module._drain
 
     def counting_drain(executor, recorder, published, *a, **kw):
-        exact["published"] = dict(published)          # one process: the nodes' tick counts
+        exact["published"] = dict(published)  # one process: the nodes' tick counts
         drain(executor, recorder, published, *a, **kw)
         exact["recorded"] = dict(recorder.counts)
+
     run_module._drain = counting_drain
     try:
-        result = run(scenario, "realtime", args.processes, out, domain_id=args.domain_id,
-                     progress=False)
+        result = run(
+            scenario, "realtime", args.processes, out, domain_id=args.domain_id, progress=False
+        )
         bag = read_bag(result.bag)
     finally:
         run_module._drain = drain
@@ -125,13 +133,17 @@ def main(argv=None) -> int:
             hog.kill()
             hog.wait()
     try:
-        print(f"realtime, {scenario.name} scenario, {scenario.rate_hz:g} Hz, processes="
-              f"{args.processes}, {'with' if args.hog else 'without'} a CPU hog, "
-              f"{result.wall_time:.1f} s wall")
+        print(
+            f"realtime, {scenario.name} scenario, {scenario.rate_hz:g} Hz, processes="
+            f"{args.processes}, {'with' if args.hog else 'without'} a CPU hog, "
+            f"{result.wall_time:.1f} s wall"
+        )
         st = last_statuses(bag)
         worst_miss = worst_p99 = 0.0
-        print(f"  {'node':<16}{'ticks':>8}{'misses':>8}{'miss %':>8}{'jit p50':>9}{'p99':>8}"
-              f"{'max':>9}{'step p50':>10}{'p99':>8}   [us]")
+        print(
+            f"  {'node':<16}{'ticks':>8}{'misses':>8}{'miss %':>8}{'jit p50':>9}{'p99':>8}"
+            f"{'max':>9}{'step p50':>10}{'p99':>8}   [us]"
+        )
         for name in NODES:
             s = st.get(name)
             if s is None or "loop.deadline_misses" not in s:
@@ -141,22 +153,31 @@ def main(argv=None) -> int:
             pct = 100.0 * misses / max(1, ticks + misses)
             p99 = float(s["loop.jitter_p99_us"])
             worst_miss, worst_p99 = max(worst_miss, pct), max(worst_p99, p99)
-            print(f"  {name:<16}{ticks:8d}{misses:8d}{pct:8.2f}{float(s['loop.jitter_p50_us']):9.0f}"
-                  f"{p99:8.0f}{float(s['loop.jitter_max_us']):9.0f}"
-                  f"{float(s['loop.step_p50_us']):10.0f}{float(s['loop.step_p99_us']):8.0f}")
+            print(
+                f"  {name:<16}{ticks:8d}{misses:8d}{pct:8.2f}{float(s['loop.jitter_p50_us']):9.0f}"
+                f"{p99:8.0f}{float(s['loop.jitter_max_us']):9.0f}"
+                f"{float(s['loop.step_p50_us']):10.0f}{float(s['loop.step_p99_us']):8.0f}"
+            )
         lat = chain_latency(bag)
         if lat.size:
-            print(f"  end-to-end latency, measurement -> command: p50 {np.median(lat) / 1e3:.2f} ms,"
-                  f" p99 {np.percentile(lat, 99) / 1e3:.2f} ms, max {lat.max() / 1e3:.2f} ms "
-                  f"({lat.size} commands)")
+            print(
+                f"  end-to-end latency, measurement -> command: p50 {np.median(lat) / 1e3:.2f} ms,"
+                f" p99 {np.percentile(lat, 99) / 1e3:.2f} ms, max {lat.max() / 1e3:.2f} ms "
+                f"({lat.size} commands)"
+            )
         lost = json.loads(bag.custom_data.get("lost_messages", "{}"))
         if "published" in exact:
             published, label = exact["published"], "published (exact)"
         else:
-            published = {t: st.get(n, {}).get("loop.ticks", "-") for n, topics in (
-                ("/etv_plant", (contract.ANGLE,) + contract.TRUTH_TOPICS),
-                ("/etv_observer", (contract.ESTIMATE_ANGLE, contract.ESTIMATE_VELOCITY)),
-                ("/etv_controller", (contract.VOLTAGE,))) for t in topics}
+            published = {
+                t: st.get(n, {}).get("loop.ticks", "-")
+                for n, topics in (
+                    ("/etv_plant", (contract.ANGLE,) + contract.TRUTH_TOPICS),
+                    ("/etv_observer", (contract.ESTIMATE_ANGLE, contract.ESTIMATE_VELOCITY)),
+                    ("/etv_controller", (contract.VOLTAGE,)),
+                )
+                for t in topics
+            }
             label = "published (last report)"
         print(f"  {'topic':<28}{label:>24}{'recorded':>10}{'lost':>6}")
         short = 0
@@ -167,12 +188,14 @@ def main(argv=None) -> int:
                 short += max(0, pub - rec)
             print(f"  {topic:<28}{str(pub):>24}{rec:10d}{lost.get(topic, 0):6d}")
         total_lost = sum(lost.values()) + short
-        print(f"goals: deadline misses <= {GOAL_MISS_PCT:g} %: "
-              f"{'met' if worst_miss <= GOAL_MISS_PCT else 'NOT met'} (worst {worst_miss:.2f} %); "
-              f"p99 jitter <= {GOAL_JITTER_P99_US:g} us: "
-              f"{'met' if worst_p99 <= GOAL_JITTER_P99_US else 'NOT met'} (worst {worst_p99:.0f} us);"
-              f" recorded messages lost: {total_lost} "
-              f"({'met' if total_lost == 0 else 'NOT met'})")
+        print(
+            f"goals: deadline misses <= {GOAL_MISS_PCT:g} %: "
+            f"{'met' if worst_miss <= GOAL_MISS_PCT else 'NOT met'} (worst {worst_miss:.2f} %); "
+            f"p99 jitter <= {GOAL_JITTER_P99_US:g} us: "
+            f"{'met' if worst_p99 <= GOAL_JITTER_P99_US else 'NOT met'} (worst {worst_p99:.0f} us);"
+            f" recorded messages lost: {total_lost} "
+            f"({'met' if total_lost == 0 else 'NOT met'})"
+        )
     finally:
         if tmp is not None:
             shutil.rmtree(tmp, ignore_errors=True)

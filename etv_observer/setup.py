@@ -1,16 +1,31 @@
-"""colcon (ament_python) build of the etv_observer package; pip users install the root pyproject."""
+"""colcon (ament_python) build of etv_observer; pip users install the root pyproject instead."""
+
+from pathlib import Path
+
 from setuptools import setup
 
 PACKAGE = "etv_observer"
+DATA = []  # folders inside the package, also installed under share/etv_observer/
+
+here = Path(__file__).parent
+data_files = [
+    ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
+    ("share/" + PACKAGE, ["package.xml"]),
+]
+for folder in DATA:
+    files = sorted(
+        str(p.relative_to(here)) for p in (here / PACKAGE / folder).glob("*") if p.is_file()
+    )
+    data_files.append((f"share/{PACKAGE}/{folder}", files))
 
 setup(
     name=PACKAGE,
     version="0.1.0",
     packages=[PACKAGE],
-    package_data={PACKAGE: []},
-    data_files=[("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
-                ("share/" + PACKAGE, ["package.xml"])],
+    package_data={PACKAGE: [f"{folder}/*" for folder in DATA]},
+    data_files=data_files,
     install_requires=["setuptools"],
-    zip_safe=True,
+    extras_require={"test": ["pytest"]},
+    zip_safe=False,
     entry_points={"console_scripts": ["etv-observer = etv_observer.node:main"]},
 )

@@ -3,18 +3,14 @@
 <package format="3">
   <name>etv_reference</name>
   <version>0.1.0</version>
-  <description>Reference generator (PWM, step, ramp, sine, CSV profile) for the throttle angle</description>
+  <description>Reference generator for the plate angle (PWM, step, ramp, sine, CSV profile): pure core and node</description>
   <maintainer email="etv@example.org">ETV suite maintainers</maintainer>
   <license>Apache-2.0</license>
+  <exec_depend>etv_core</exec_depend>
+  <exec_depend>etv_ros</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
-  <exec_depend>diagnostic_msgs</exec_depend>
-  <exec_depend>rosgraph_msgs</exec_depend>
-  <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-scipy</exec_depend>
-  <exec_depend>python3-yaml</exec_depend>
-  <exec_depend>ros_ws</exec_depend>
-  <exec_depend>etv_plant</exec_depend>
   <test_depend>python3-pytest</test_depend>
   <export>
     <build_type>ament_python</build_type>

@@ -1,4 +1,5 @@
 """Shared test fixtures: ROS environment on loopback and a private Context per test."""
+
 from __future__ import annotations
 
 import itertools
@@ -7,9 +8,9 @@ import time
 
 import pytest
 
-from ros_ws.env import prepare_ros_env
+from etv_ros.env import prepare_ros_env
 
-prepare_ros_env()          # ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, AMENT_PREFIX_PATH
+prepare_ros_env()  # ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, AMENT_PREFIX_PATH
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 # Each test gets its own domain id, offset by the pid so parallel runs do not cross.
@@ -31,6 +32,7 @@ def ros_context(domain_id):
     """A private, initialised rclpy Context on its own domain id."""
     import rclpy
     from rclpy.context import Context
+
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain_id)
     try:

@@ -1,4 +1,5 @@
 """etv-bag on synthetic lockstep bags whose answers are known."""
+
 from __future__ import annotations
 
 import csv
@@ -12,9 +13,9 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.serialization import serialize_message
 
-from ros_ws import contract
-from ros_ws.bag_cli import main
-from ros_ws.bag_writer import Rosbag2McapWriter, qos_profile
+from etv_bag.bag_writer import Rosbag2McapWriter, qos_profile
+from etv_bringup.bag_cli import main
+from etv_core import contract
 
 RATE, SECONDS = 1000.0, 4.0
 T_PERTURB, PERTURB_TAU, OBS_OFFSET = 3.2, 0.1, 0.001
@@ -40,10 +41,15 @@ def _signals(tau: float) -> dict[str, np.ndarray]:
     rng = np.random.default_rng(3)
     velocity = np.gradient(y, t)
     return {
-        contract.REFERENCE: ref, contract.ANGLE: y, contract.TRUTH_ANGLE: y,
-        contract.ESTIMATE_ANGLE: y + OBS_OFFSET, contract.TRUTH_VELOCITY: velocity,
-        contract.ESTIMATE_VELOCITY: velocity - 2 * OBS_OFFSET, contract.VOLTAGE: 30.0 * (ref - y),
-        contract.TRUTH_VOLTAGE_APPLIED: u, contract.TRUTH_CURRENT: u / 1.5,
+        contract.REFERENCE: ref,
+        contract.ANGLE: y,
+        contract.TRUTH_ANGLE: y,
+        contract.ESTIMATE_ANGLE: y + OBS_OFFSET,
+        contract.TRUTH_VELOCITY: velocity,
+        contract.ESTIMATE_VELOCITY: velocity - 2 * OBS_OFFSET,
+        contract.VOLTAGE: 30.0 * (ref - y),
+        contract.TRUTH_VOLTAGE_APPLIED: u,
+        contract.TRUTH_CURRENT: u / 1.5,
         contract.TRUTH_DISTURBANCE: rng.normal(0.0, 0.01, t.size) + np.where(later, 0.5, 0.0),
     }
 
@@ -53,25 +59,36 @@ def make_bag(bag_dir: Path, tau: float = 0.04, stop_after: int | None = None) ->
     5 ticks (a recorder that lags), publish_time is wall time at 4x real time."""
     qos = [qos_profile("keep_last", contract.QOS.depth, "reliable", "volatile")]
     sig = _signals(tau)
-    writer = Rosbag2McapWriter(bag_dir, {t: (ty, qos) for t, ty in contract.TOPIC_TYPES.items()},
-                               chunk_size=16 * 1024,
-                               custom_data={"log_time_clock": "ros_time_sim",
-                                            "publish_time_clock": "system",
-                                            "loop_rate_hz": repr(RATE)})
+    writer = Rosbag2McapWriter(
+        bag_dir,
+        {t: (ty, qos) for t, ty in contract.TOPIC_TYPES.items()},
+        chunk_size=16 * 1024,
+        custom_data={
+            "log_time_clock": "ros_time_sim",
+            "publish_time_clock": "system",
+            "loop_rate_hz": repr(RATE),
+        },
+    )
     for k in range(TICKS if stop_after is None else stop_after):
         log = (k // 5) * 5_000_000
         pub = 1_800_000_000_000_000_000 + k * 250_000
         for topic in contract.DATA_TOPICS:
             writer.add_message(topic, _cdr(float(sig[topic][k])), log, pub)
         if k % 100 == 0:
-            diag = DiagnosticArray(status=[DiagnosticStatus(
-                name="/etv_plant", message="ok", values=[KeyValue(key="deadline_misses",
-                                                                  value=str(k // 100))])])
+            diag = DiagnosticArray(
+                status=[
+                    DiagnosticStatus(
+                        name="/etv_plant",
+                        message="ok",
+                        values=[KeyValue(key="deadline_misses", value=str(k // 100))],
+                    )
+                ]
+            )
             writer.add_message(contract.DIAGNOSTICS, serialize_message(diag), log, pub)
     if stop_after is None:
         writer.close()
     else:
-        writer.flush()       # then abandoned, as by a killed recorder
+        writer.flush()  # then abandoned, as by a killed recorder
     return bag_dir
 
 
@@ -94,9 +111,10 @@ def test_info(bags, capsys):
     assert "Storage id:        mcap" in out and "ROS Distro:        jazzy" in out
     assert "Complete:          yes" in out
     assert f"Messages:          {TICKS * 10 + TICKS // 100}" in out
-    for topic in contract.DATA_TOPICS:   # rate from log times stamped in batches of 5 ticks
-        assert f"Topic: {topic} | Type: std_msgs/msg/Float64 | Count: {TICKS} | Rate: 1001.0 Hz" \
-            in out
+    for topic in contract.DATA_TOPICS:  # rate from log times stamped in batches of 5 ticks
+        assert (
+            f"Topic: {topic} | Type: std_msgs/msg/Float64 | Count: {TICKS} | Rate: 1001.0 Hz" in out
+        )
     assert "Topic: /diagnostics | Type: diagnostic_msgs/msg/DiagnosticArray | Count: 40" in out
 
 
@@ -137,8 +155,14 @@ def test_plot_writes_the_six_figures(bags, tmp_path, capsys):
     code, out, _ = _run(capsys, "plot", bags[0], "--out", tmp_path / "png")
     assert code == 0
     names = sorted(Path(p).name for p in out.split())
-    assert names == ["fig3_noise.png", "fig4_angle.png", "fig5_tracking_error.png",
-                     "fig6_voltage.png", "fig7_velocity.png", "fig8_perturbation.png"]
+    assert names == [
+        "fig3_noise.png",
+        "fig4_angle.png",
+        "fig5_tracking_error.png",
+        "fig6_voltage.png",
+        "fig7_velocity.png",
+        "fig8_perturbation.png",
+    ]
     for name in names:
         assert (tmp_path / "png" / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
@@ -166,7 +190,10 @@ def test_compare(bags, tmp_path, capsys):
     assert fast == pytest.approx(0.04 * math.log(50), abs=1.5e-3)
     assert slow == pytest.approx(0.08 * math.log(50), abs=1.5e-3)
     assert sorted(p.name for p in (tmp_path / "cmp").iterdir()) == [
-        "compare_angle.png", "compare_tracking_error.png", "compare_voltage.png"]
+        "compare_angle.png",
+        "compare_tracking_error.png",
+        "compare_voltage.png",
+    ]
     code, out, _ = _run(capsys, "compare", bags[0], bags[1], "--json", "--out", tmp_path / "c2")
     assert code == 0 and set(json.loads(out)) == {"a", "b"}
 
@@ -175,15 +202,20 @@ def test_killed_recorder_bag_is_read_up_to_the_flush(tmp_path, capsys):
     bag = make_bag(tmp_path / "killed", stop_after=1500)
     code, out, err = _run(capsys, "info", bag)
     assert code == 0 and "Complete:          no" in out
-    assert f"Count: 1500 |" in out and "warning" in err and err.count("\n") == 1
+    assert "Count: 1500 |" in out and "warning" in err and err.count("\n") == 1
 
 
-@pytest.mark.parametrize("setup, message", [
-    (lambda p: p / "missing", "no bag at"),
-    (lambda p: (p / "empty").mkdir() or p / "empty", "has no .mcap file"),
-    (lambda p: (p / "junk.mcap").write_bytes(b"not an mcap file at all") and p / "junk.mcap",
-     "is not an MCAP file"),
-])
+@pytest.mark.parametrize(
+    "setup, message",
+    [
+        (lambda p: p / "missing", "no bag at"),
+        (lambda p: (p / "empty").mkdir() or p / "empty", "has no .mcap file"),
+        (
+            lambda p: (p / "junk.mcap").write_bytes(b"not an mcap file at all") and p / "junk.mcap",
+            "is not an MCAP file",
+        ),
+    ],
+)
 def test_bad_bags_are_one_line_errors(tmp_path, capsys, setup, message):
     code, out, err = _run(capsys, "metrics", setup(tmp_path))
     assert code == 2 and out == ""

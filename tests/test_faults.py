@@ -9,6 +9,7 @@
   killed with SIGKILL and restarted: the plant's watchdog takes the plate to limp-home, the
   loop recovers, the restarted observer re-converges; the bag recorded meanwhile is complete.
 """
+
 from __future__ import annotations
 
 import json
@@ -21,20 +22,21 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import next_domain_id, spin_until
 
+from etv_bag.bag_reader import read_bag
+from etv_bringup.scenario import load_scenario
+from etv_bringup.simulate import simulate
 from etv_controller.fallback import PLAUSIBLE_ANGLE, SAFE_VOLTAGE, SafeController
 from etv_controller.pdc import ControllerConfig, PDCController
+from etv_core import contract
+from etv_core.errors import ParameterError
+from etv_core.gains_format import load_gains, save_gains
+from etv_design.synthesis import loop_gains
 from etv_observer.nuio import NUIO
 from etv_observer.residual import MonitoredObserver, ResidualConfig, ResidualMonitor
-from etv_plant.errors import ParameterError
 from etv_plant.faults import FaultInjector, Faults
-from ros_ws import contract
-from ros_ws.bag_reader import read_bag
-from ros_ws.gains import load_gains, loop_gains, save_gains
-from ros_ws.scenario import load_scenario
-from ros_ws.simulate import simulate
-
-from conftest import next_domain_id, spin_until
+from etv_ros.qos import topic_qos
 
 DT = 1e-3
 THETA0 = 0.1
@@ -52,64 +54,79 @@ def gains_file(tmp_path_factory, gains):
 
 # --- fault injection core ---------------------------------------------------------------
 
+
 def test_faults_are_off_by_default_and_validated():
     inj = FaultInjector()
     assert not Faults().any
     assert [inj.measure(k * DT, 0.3 + k) for k in range(5)] == [0.3 + k for k in range(5)]
     assert inj.voltage(0.0, 5.0) == 5.0
-    for bad, match in [(dict(sensor_stuck_time="x"), "sensor_stuck_time must be a number"),
-                       (dict(noise_burst_time=1.0, noise_burst_duration=1.0), "noise_burst_std"),
-                       (dict(dropout_time=1.0), "dropout_duration"),
-                       (dict(actuator_loss_time=1.0, actuator_loss_duration=-1.0), ">= 0"),
-                       (dict(sensor_offset_time=1.0, sensor_offset_value=math.inf), "finite"),
-                       (dict(seed=-1), "seed"), (dict(dropout_time=math.nan), "number")]:
+    for bad, match in [
+        (dict(sensor_stuck_time="x"), "sensor_stuck_time must be a number"),
+        (dict(noise_burst_time=1.0, noise_burst_duration=1.0), "noise_burst_std"),
+        (dict(dropout_time=1.0), "dropout_duration"),
+        (dict(actuator_loss_time=1.0, actuator_loss_duration=-1.0), ">= 0"),
+        (dict(sensor_offset_time=1.0, sensor_offset_value=math.inf), "finite"),
+        (dict(seed=-1), "seed"),
+        (dict(dropout_time=math.nan), "number"),
+    ]:
         with pytest.raises(ParameterError, match=match):
             Faults(**bad)
 
 
 def test_each_fault_acts_in_its_window():
-    f = Faults(sensor_stuck_time=0.004, sensor_offset_time=0.002, sensor_offset_value=0.5,
-               dropout_time=0.006, dropout_duration=0.002, actuator_loss_time=0.001,
-               actuator_loss_duration=0.002, noise_burst_time=0.008, noise_burst_duration=0.001,
-               noise_burst_std=0.1)
+    f = Faults(
+        sensor_stuck_time=0.004,
+        sensor_offset_time=0.002,
+        sensor_offset_value=0.5,
+        dropout_time=0.006,
+        dropout_duration=0.002,
+        actuator_loss_time=0.001,
+        actuator_loss_duration=0.002,
+        noise_burst_time=0.008,
+        noise_burst_duration=0.001,
+        noise_burst_std=0.1,
+    )
     inj = FaultInjector(f)
     ys = [inj.measure(k * DT, 0.01 * k) for k in range(10)]
-    assert ys[:2] == [0.0, 0.01]                       # healthy
-    assert ys[2:4] == pytest.approx([0.52, 0.53])       # offset from 2 ms
-    assert ys[4] == ys[5] == pytest.approx(0.54)        # stuck from 4 ms (offset included)
-    assert math.isnan(ys[6]) and math.isnan(ys[7])      # dropout [6, 8) ms
-    assert ys[8] == ys[9] == pytest.approx(0.54)        # stuck wins over the noise burst
+    assert ys[:2] == [0.0, 0.01]  # healthy
+    assert ys[2:4] == pytest.approx([0.52, 0.53])  # offset from 2 ms
+    assert ys[4] == ys[5] == pytest.approx(0.54)  # stuck from 4 ms (offset included)
+    assert math.isnan(ys[6]) and math.isnan(ys[7])  # dropout [6, 8) ms
+    assert ys[8] == ys[9] == pytest.approx(0.54)  # stuck wins over the noise burst
     assert inj.ticks["dropout"] == 2 and inj.ticks["noise_burst"] == 1
     assert [inj.voltage(k * DT, 7.0) for k in range(4)] == [7.0, 0.0, 0.0, 7.0]
-    noisy = FaultInjector(Faults(noise_burst_time=0.0, noise_burst_duration=0.003,
-                                 noise_burst_std=0.1, seed=5))
+    noisy = FaultInjector(
+        Faults(noise_burst_time=0.0, noise_burst_duration=0.003, noise_burst_std=0.1, seed=5)
+    )
     a = [noisy.measure(k * DT, 0.2) for k in range(5)]
-    again = FaultInjector(Faults(noise_burst_time=0.0, noise_burst_duration=0.003,
-                                 noise_burst_std=0.1, seed=5))
-    assert a == [again.measure(k * DT, 0.2) for k in range(5)]     # seeded
+    again = FaultInjector(
+        Faults(noise_burst_time=0.0, noise_burst_duration=0.003, noise_burst_std=0.1, seed=5)
+    )
+    assert a == [again.measure(k * DT, 0.2) for k in range(5)]  # seeded
     assert all(v != 0.2 for v in a[:3]) and a[3:] == [0.2, 0.2]
 
 
 # --- residual monitor and safe controller cores -------------------------------------------
 
+
 def test_residual_monitor_debounces_and_latches():
     m = ResidualMonitor(ResidualConfig(threshold=0.01, limit=5), (0.0, 1.0))
-    for _ in range(100):                        # isolated bad ticks never latch
+    for _ in range(100):  # isolated bad ticks never latch
         m.update(0.5, 0.5)
         assert not m.update(0.5, 0.6)
     assert m.bad_ticks == 100 and m.counter == 1
     m.update(0.5, 0.5)
-    for k in range(4):
+    for _k in range(4):
         assert not m.update(0.5, 0.7)
-    assert m.update(0.5, 0.7) and m.latched     # 5 bad ticks in a row
+    assert m.update(0.5, 0.7) and m.latched  # 5 bad ticks in a row
     for _ in range(50):
         m.update(0.5, 0.5)
-    assert m.latched                            # latched until restart
+    assert m.latched  # latched until restart
     m2 = ResidualMonitor(ResidualConfig(limit=2), (0.0, 1.0))
     m2.update(math.nan, 0.5)
-    m2.update(None, 0.5)                        # no new sample (realtime): not judged
+    m2.update(None, 0.5)  # no new sample (realtime): not judged
     assert not m2.latched and m2.counter == 1
-    m2.update(1e300, 0.5)                       # out of the plate's travel + margin
+    m2.update(1e300, 0.5)  # out of the plate's travel + margin
     assert m2.latched and (m2.non_finite, m2.out_of_range, m2.missing) == (1, 1, 1)
     with pytest.raises(ParameterError, match="residual.limit"):
         ResidualConfig(limit=0)
@@ -125,27 +142,31 @@ def test_monitored_observer_rejects_clamps_and_withholds_estimates(gains):
     for bad_y in (math.nan, math.inf, -math.inf, 1e300, -1e300):
         held = obs.update(DT, bad_y, 0.0)
         assert np.all(np.isfinite(held)) and held[0] == pytest.approx(x[0], abs=1e-3)
-    x = obs.update(DT, 0.3, 1e300)               # clamped to the supply, counted
+    x = obs.update(DT, 0.3, 1e300)  # clamped to the supply, counted
     assert np.all(np.isfinite(x)) and obs.clamped == 1
     obs.update(DT, 0.3, math.nan)
     assert obs.rejected == 6 and not obs.latched
     for _ in range(20):
-        x = obs.update(DT, math.nan, 0.0)        # a dropout
-    assert obs.latched and np.all(np.isnan(x))   # withheld: the controller falls back
+        x = obs.update(DT, math.nan, 0.0)  # a dropout
+    assert obs.latched and np.all(np.isnan(x))  # withheld: the controller falls back
 
 
 def test_safe_controller_holds_then_falls_back_then_recovers(gains):
     safe = SafeController(PDCController(gains), fallback_ticks=5)
     u0 = safe.update(DT, (0.5, 0.0), 0.5, 0.8)
     assert u0 != 0.0
-    for bad in [(math.nan, 0.0, 0.8), (0.5, math.inf, 0.8), (0.5, 0.0, -math.inf),
-                (1e300, 0.0, 0.8)]:
-        assert safe.update(DT, bad[:2], 0.5, bad[2]) == u0        # held
+    for bad in [
+        (math.nan, 0.0, 0.8),
+        (0.5, math.inf, 0.8),
+        (0.5, 0.0, -math.inf),
+        (1e300, 0.0, 0.8),
+    ]:
+        assert safe.update(DT, bad[:2], 0.5, bad[2]) == u0  # held
     assert not safe.fallback and safe.rejected == 4
     assert safe.update(DT, (0.5, 1e300), 0.5, 0.8) == SAFE_VOLTAGE  # 5th in a row
     assert safe.fallback and safe.fallbacks == 1
     assert safe.update(DT, (2 * PLAUSIBLE_ANGLE, 0.0), 0.5, 0.8) == SAFE_VOLTAGE
-    u = safe.update(DT, (0.5, 0.0), 0.5, 0.8)   # valid again: core reset, control resumes
+    u = safe.update(DT, (0.5, 0.0), 0.5, 0.8)  # valid again: core reset, control resumes
     assert not safe.fallback and safe.recoveries == 1 and u != 0.0 and safe.core.z == 0.0
     with pytest.raises(ParameterError, match="fallback_ticks"):
         ControllerConfig(fallback_ticks=0)
@@ -154,6 +175,7 @@ def test_safe_controller_holds_then_falls_back_then_recovers(gains):
 
 
 # --- the closed loop on the cores, one shipped scenario per fault -------------------------
+
 
 def _level(status) -> int:
     """A DiagnosticStatus level as an int (rclpy gives bytes, the bag decoder ints)."""
@@ -165,13 +187,16 @@ def _first(mask, dt=DT):
     return idx[0] * dt if idx.size else None
 
 
-@pytest.mark.parametrize("name, duration, detect_window", [
-    ("faults-sensor-stuck", 3.5, (2.5, 2.7)),     # seen once the plate is told to close
-    ("faults-noise-burst", 2.7, (1.0, 1.2)),
-    ("faults-dropout", 2.7, (1.0, 1.1)),
-    ("faults-actuator-loss", 2.7, (1.0, 1.2)),
-    ("faults-sensor-offset", 3.5, (2.5, 2.8)),    # not before the plate rests on its stop
-])
+@pytest.mark.parametrize(
+    "name, duration, detect_window",
+    [
+        ("faults-sensor-stuck", 3.5, (2.5, 2.7)),  # seen once the plate is told to close
+        ("faults-noise-burst", 2.7, (1.0, 1.2)),
+        ("faults-dropout", 2.7, (1.0, 1.1)),
+        ("faults-actuator-loss", 2.7, (1.0, 1.2)),
+        ("faults-sensor-offset", 3.5, (2.5, 2.8)),  # not before the plate rests on its stop
+    ],
+)
 def test_fault_scenarios_on_the_cores(gains, name, duration, detect_window):
     scenario = load_scenario(name).with_overrides(duration=duration)
     sig = simulate(scenario, gains)
@@ -181,9 +206,9 @@ def test_fault_scenarios_on_the_cores(gains, name, duration, detect_window):
     # no false alarm before the fault, and the fault really acted
     assert np.all(np.isfinite(sig[contract.ESTIMATE_ANGLE][t < 1.0]))
     fallback = _first((t > detected) & (sig[contract.VOLTAGE] == 0.0))
-    assert fallback is not None and fallback - detected <= 0.012     # 10 ticks, then 0 V
-    assert np.all(sig[contract.VOLTAGE][t >= fallback] == 0.0)       # stays safe
-    assert sig[contract.TRUTH_ANGLE][-1] == pytest.approx(THETA0, abs=2e-3)   # limp-home
+    assert fallback is not None and fallback - detected <= 0.012  # 10 ticks, then 0 V
+    assert np.all(sig[contract.VOLTAGE][t >= fallback] == 0.0)  # stays safe
+    assert sig[contract.TRUTH_ANGLE][-1] == pytest.approx(THETA0, abs=2e-3)  # limp-home
     for topic in contract.TRUTH_TOPICS:
         assert np.all(np.isfinite(sig[topic])), topic
     y, truth = sig[contract.ANGLE], sig[contract.TRUTH_ANGLE]
@@ -207,10 +232,14 @@ def test_healthy_paper_run_raises_no_fault(gains):
 
 # --- through the lockstep nodes -------------------------------------------------------------
 
-@pytest.mark.parametrize("name", ["faults-sensor-stuck", "faults-sensor-offset",
-                                  "faults-noise-burst", "faults-actuator-loss"])
+
+@pytest.mark.parametrize(
+    "name",
+    ["faults-sensor-stuck", "faults-sensor-offset", "faults-noise-burst", "faults-actuator-loss"],
+)
 def test_every_fault_scenario_records_a_complete_bag_equal_to_the_cores(tmp_path, name):
-    from ros_ws.run import run
+    from etv_bringup.run import run
+
     scenario = load_scenario(name).with_overrides(duration=1.2)
     result = run(scenario, out=tmp_path / "bag", domain_id=next_domain_id(), progress=False)
     bag = read_bag(result.bag)
@@ -222,7 +251,8 @@ def test_every_fault_scenario_records_a_complete_bag_equal_to_the_cores(tmp_path
 
 
 def test_fault_scenario_through_lockstep_nodes_bag_complete_and_bit_for_bit(tmp_path):
-    from ros_ws.run import run
+    from etv_bringup.run import run
+
     scenario = load_scenario("faults-dropout").with_overrides(duration=1.3)
     result = run(scenario, out=tmp_path / "bag", domain_id=next_domain_id(), progress=False)
     bag = read_bag(result.bag)
@@ -247,8 +277,8 @@ def test_fault_scenario_through_lockstep_nodes_bag_complete_and_bit_for_bit(tmp_
 
 # --- realtime: a process killed and restarted ----------------------------------------------
 
-RATE = 500.0          # Hz: keeps the in-process nodes comfortable on a loaded 2-core machine
-TARGET = 0.8          # rad, a constant reference
+RATE = 500.0  # Hz: keeps the in-process nodes comfortable on a loaded 2-core machine
+TARGET = 0.8  # rad, a constant reference
 
 
 class _Watch:
@@ -258,10 +288,11 @@ class _Watch:
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.node import Node
         from std_msgs.msg import Float64
+
         self.node = Node("fault_watch", context=context)
         self.last = {}
         self.diag = {}
-        qos = contract.topic_qos()
+        qos = topic_qos()
         for topic in (contract.TRUTH_ANGLE, contract.ESTIMATE_ANGLE, contract.VOLTAGE):
             self.node.create_subscription(Float64, topic, self._cb(topic), qos)
         self.node.create_subscription(DiagnosticArray, contract.DIAGNOSTICS, self._on_diag, qos)
@@ -269,6 +300,7 @@ class _Watch:
     def _cb(self, topic):
         def cb(msg):
             self.last[topic] = msg.data
+
         return cb
 
     def _on_diag(self, msg):
@@ -282,9 +314,13 @@ class _Watch:
 def _spawn(entry: str, domain_id: int, gains_file: Path) -> subprocess.Popen:
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     exe = str(Path(sys.executable).parent / entry)
-    return subprocess.Popen([exe, "--ros-args", "-p", f"gains_file:={gains_file}",
-                             "-p", f"rate_hz:={RATE}"], env=env, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen(
+        [exe, "--ros-args", "-p", f"gains_file:={gains_file}", "-p", f"rate_hz:={RATE}"],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
 
 
 def _stop(proc: subprocess.Popen) -> str:
@@ -301,24 +337,32 @@ def _stop(proc: subprocess.Popen) -> str:
 def _in_process(ros_context, gains_file, tmp_path, *, observer: bool, controller: bool):
     from rclpy.parameter import Parameter
 
+    from etv_bag.recorder_node import Recorder
     from etv_controller.node import ControllerNode
     from etv_observer.node import ObserverNode
     from etv_plant.node import PlantNode
     from etv_reference.node import ReferenceNode
     from etv_reference.profiles import ReferenceConfig
-    from ros_ws.entry import make_executor
-    from ros_ws.recorder_node import Recorder
+    from etv_ros.entry import make_executor
+
     gains_param = [Parameter("gains_file", value=str(gains_file))]
-    nodes = {"plant": PlantNode(context=ros_context, lockstep=False, rate_hz=RATE),
-             "reference": ReferenceNode(ReferenceConfig(kind="step", offset=TARGET, amplitude=0.0,
-                                                        start_time=0.0),
-                                        context=ros_context, lockstep=False, rate_hz=RATE)}
+    nodes = {
+        "plant": PlantNode(context=ros_context, lockstep=False, rate_hz=RATE),
+        "reference": ReferenceNode(
+            ReferenceConfig(kind="step", offset=TARGET, amplitude=0.0, start_time=0.0),
+            context=ros_context,
+            lockstep=False,
+            rate_hz=RATE,
+        ),
+    }
     if observer:
-        nodes["observer"] = ObserverNode(context=ros_context, lockstep=False, rate_hz=RATE,
-                                         parameter_overrides=gains_param)
+        nodes["observer"] = ObserverNode(
+            context=ros_context, lockstep=False, rate_hz=RATE, parameter_overrides=gains_param
+        )
     if controller:
-        nodes["controller"] = ControllerNode(context=ros_context, lockstep=False, rate_hz=RATE,
-                                             parameter_overrides=gains_param)
+        nodes["controller"] = ControllerNode(
+            context=ros_context, lockstep=False, rate_hz=RATE, parameter_overrides=gains_param
+        )
     nodes["recorder"] = Recorder(tmp_path / "bag", context=ros_context)
     watch = _Watch(ros_context)
     ex = make_executor(ros_context)
@@ -346,24 +390,31 @@ def _finish(ex, nodes, watch, tmp_path):
     return bag
 
 
-def test_controller_killed_watchdog_limp_home_then_recovers(ros_context, domain_id, gains_file,
-                                                            tmp_path):
-    nodes, watch, ex = _in_process(ros_context, gains_file, tmp_path, observer=True,
-                                   controller=False)
+def test_controller_killed_watchdog_limp_home_then_recovers(
+    ros_context, domain_id, gains_file, tmp_path
+):
+    nodes, watch, ex = _in_process(
+        ros_context, gains_file, tmp_path, observer=True, controller=False
+    )
     plant, obs = nodes["plant"], nodes["observer"]
     proc = _spawn("etv-controller", domain_id, gains_file)
     try:
         assert spin_until(ex, _near(watch, TARGET, 0.01), 60), watch.angle()
-        proc.kill()                                 # SIGKILL: no goodbye
+        proc.kill()  # SIGKILL: no goodbye
         proc.wait()
         assert spin_until(ex, lambda: plant.health.counters.get("watchdog_ticks", 0) > 0, 10)
-        assert spin_until(ex, _near(watch, THETA0, 1e-3), 10), watch.angle()   # limp-home
-        assert spin_until(ex, lambda: watch.diag.get("/etv_plant") is not None
-                          and _level(watch.diag["/etv_plant"]) == 2, 5)
+        assert spin_until(ex, _near(watch, THETA0, 1e-3), 10), watch.angle()  # limp-home
+        assert spin_until(
+            ex,
+            lambda: (
+                watch.diag.get("/etv_plant") is not None and _level(watch.diag["/etv_plant"]) == 2
+            ),
+            5,
+        )
         assert "watchdog" in watch.diag["/etv_plant"].message
-        proc = _spawn("etv-controller", domain_id, gains_file)   # restarted
+        proc = _spawn("etv-controller", domain_id, gains_file)  # restarted
         assert spin_until(ex, _near(watch, TARGET, 0.01), 60), watch.angle()
-        assert not obs.observer.latched              # the observer took the 0 V into account
+        assert not obs.observer.latched  # the observer took the 0 V into account
         assert obs.health.counters.get("command_timeout_ticks", 0) > 0
     finally:
         err = _stop(proc)
@@ -373,10 +424,12 @@ def test_controller_killed_watchdog_limp_home_then_recovers(ros_context, domain_
     assert np.any(applied == 0.0) and np.any(applied != 0.0)
 
 
-def test_observer_killed_controller_falls_back_then_observer_reconverges(ros_context, domain_id,
-                                                                         gains_file, tmp_path):
-    nodes, watch, ex = _in_process(ros_context, gains_file, tmp_path, observer=False,
-                                   controller=True)
+def test_observer_killed_controller_falls_back_then_observer_reconverges(
+    ros_context, domain_id, gains_file, tmp_path
+):
+    nodes, watch, ex = _in_process(
+        ros_context, gains_file, tmp_path, observer=False, controller=True
+    )
     ctrl = nodes["controller"]
     proc = _spawn("etv-observer", domain_id, gains_file)
     try:
@@ -385,13 +438,14 @@ def test_observer_killed_controller_falls_back_then_observer_reconverges(ros_con
         proc.wait()
         assert spin_until(ex, lambda: ctrl.safe.fallback, 5)
         assert _level(ctrl.health.status()) == 2 and "fallback" in ctrl.health.message
-        assert spin_until(ex, _near(watch, THETA0, 1e-3), 10), watch.angle()   # limp-home
+        assert spin_until(ex, _near(watch, THETA0, 1e-3), 10), watch.angle()  # limp-home
         proc = _spawn("etv-observer", domain_id, gains_file)
         assert spin_until(ex, lambda: ctrl.safe.recoveries == 1, 60)
         # the restarted observer's estimate re-converges and the loop tracks again
         assert spin_until(ex, _near(watch, TARGET, 0.01), 20), watch.angle()
-        assert spin_until(ex, lambda: abs(watch.last[contract.ESTIMATE_ANGLE] - watch.angle())
-                          < 2e-3, 5)
+        assert spin_until(
+            ex, lambda: abs(watch.last[contract.ESTIMATE_ANGLE] - watch.angle()) < 2e-3, 5
+        )
     finally:
         err = _stop(proc)
     assert "Traceback" not in err

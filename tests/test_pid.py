@@ -1,4 +1,5 @@
 """PID baseline: pole placement, feedforward, anti-windup, closed loop on the cores."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -8,11 +9,12 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
+from etv_bringup.pid_tuning import tune_omega, tuning_run
 from etv_controller.pdc import ControllerConfig
-from etv_controller.pid import (DEFAULT_OMEGA, PIDController, design_pid, tune_omega,
-                                tuning_run)
-from etv_plant.errors import ParameterError
-from etv_plant.parameters import load_parameter_set
+from etv_controller.pid import PIDController
+from etv_core.errors import ParameterError
+from etv_core.parameters import load_parameter_set
+from etv_design.pid_design import DEFAULT_OMEGA, design_pid
 
 P = load_parameter_set("dv-e5")
 R = P.reduced()
@@ -67,8 +69,8 @@ def _linear_loop(d, step: float, t_end: float, dt: float = 1e-3):
 
 def test_linear_step_response_is_critically_damped():
     d = design_pid("dv-e5", 100.0)
-    e = _linear_loop(d, 0.01, 0.2) / 0.01   # small step: no saturation
-    assert e.max() <= 1.0 + 0.01            # no overshoot beyond 1 %
+    e = _linear_loop(d, 0.01, 0.2) / 0.01  # small step: no saturation
+    assert e.max() <= 1.0 + 0.01  # no overshoot beyond 1 %
     t = np.arange(e.size) * 1e-3
     settled = np.abs(e - 1.0) <= 0.02
     first = t[np.flatnonzero(~settled)[-1] + 1]
@@ -80,10 +82,10 @@ def test_anti_windup_keeps_the_integrator_bounded_while_saturated():
     d = design_pid("dv-e5")
     ctl = PIDController(d, ControllerConfig(strategy="pid"))
     ctl.update(0.0, 0.1, 1.5)
-    for _ in range(5000):                    # the plate is blocked 1.4 rad short for 5 s
+    for _ in range(5000):  # the plate is blocked 1.4 rad short for 5 s
         u = ctl.update(1e-3, 0.1, 1.5)
     assert u == 12.0
-    assert abs(ctl.integral) < 1e-9          # clamped from the first saturated tick
+    assert abs(ctl.integral) < 1e-9  # clamped from the first saturated tick
     # once the error reverses, the command leaves saturation at once (no wind-down)
     u = ctl.update(1e-3, 1.5, 1.49)
     assert u < 12.0
@@ -97,7 +99,7 @@ def test_core_semantics():
     assert ctl.update(1e-3, float("nan"), 0.2) == u and ctl.rejected == 1
     assert ctl.update(1e-3, 0.1, float("inf")) == u and ctl.rejected == 2
     i = ctl.integral
-    ctl.update(0.0, 0.1, 0.2)                # dt == 0: no integration
+    ctl.update(0.0, 0.1, 0.2)  # dt == 0: no integration
     assert ctl.integral == i
 
 
@@ -116,12 +118,13 @@ def test_tuning_run_is_deterministic():
 
 
 def test_closed_loop_on_the_cores_follows_the_pwm():
-    from ros_ws import contract
-    from ros_ws.gains import loop_gains
-    from ros_ws.metrics import edge_responses
-    from ros_ws.run import with_controller
-    from ros_ws.scenario import load_scenario
-    from ros_ws.simulate import simulate
+    from etv_bringup.metrics import edge_responses
+    from etv_bringup.run import with_controller
+    from etv_bringup.scenario import load_scenario
+    from etv_bringup.simulate import simulate
+    from etv_core import contract
+    from etv_design.synthesis import loop_gains
+
     scenario = with_controller(load_scenario("paper").with_overrides(duration=3.0), "pid")
     assert scenario.sections["controller"]["strategy"] == "pid"
     out = simulate(scenario, loop_gains())

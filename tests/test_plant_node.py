@@ -1,21 +1,22 @@
 """In-process tests of the real plant node: voltage in, angle out, watchdog, bad input."""
+
 from __future__ import annotations
 
 import math
 
 import pytest
+from conftest import spin_until
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
+from etv_core import contract
+from etv_core.parameters import PhysicalParams
 from etv_plant.node import PlantNode
-from etv_plant.parameters import PhysicalParams
-from ros_ws import contract
-from ros_ws.diagnostics import ERROR
-
-from conftest import spin_until
+from etv_ros.diagnostics import ERROR
+from etv_ros.qos import clock_qos, topic_qos
 
 
 class Probe(Node):
@@ -23,16 +24,18 @@ class Probe(Node):
 
     def __init__(self, context):
         super().__init__("probe", context=context)
-        qos = contract.topic_qos()
+        qos = topic_qos()
         self.voltage = self.create_publisher(Float64, contract.VOLTAGE, qos)
-        self.clock = self.create_publisher(Clock, contract.CLOCK_TOPIC, contract.clock_qos())
+        self.clock = self.create_publisher(Clock, contract.CLOCK_TOPIC, clock_qos())
         self.seen = {t: [] for t in (contract.ANGLE,) + contract.TRUTH_TOPICS}
         for topic in self.seen:
             self.create_subscription(Float64, topic, self._cb(topic), qos)
         from diagnostic_msgs.msg import DiagnosticArray
+
         self.diag = []
-        self.create_subscription(DiagnosticArray, contract.DIAGNOSTICS,
-                                 lambda m: self.diag.append(m), qos)
+        self.create_subscription(
+            DiagnosticArray, contract.DIAGNOSTICS, lambda m: self.diag.append(m), qos
+        )
 
     def _cb(self, topic):
         return lambda msg: self.seen[topic].append(msg.data)
@@ -57,8 +60,14 @@ def test_lockstep_voltage_moves_plate_and_one_message_per_tick(ros_context):
     plant, probe, ex = _setup(ros_context, lockstep=True)
     period = plant.period
     ticks = 200
-    assert spin_until(ex, lambda: probe.count_publishers(contract.ANGLE) > 0
-                      and plant.count_publishers(contract.VOLTAGE) > 0, 10)
+    assert spin_until(
+        ex,
+        lambda: (
+            probe.count_publishers(contract.ANGLE) > 0
+            and plant.count_publishers(contract.VOLTAGE) > 0
+        ),
+        10,
+    )
     assert spin_until(ex, lambda: probe.count_subscribers(contract.CLOCK_TOPIC) > 0, 10)
     for k in range(ticks):
         probe.publish_tick(k, period)
@@ -68,7 +77,7 @@ def test_lockstep_voltage_moves_plate_and_one_message_per_tick(ros_context):
     angles = probe.seen[contract.TRUTH_ANGLE]
     assert len(angles) == ticks
     assert angles[0] == pytest.approx(PhysicalParams().theta0)
-    assert angles[-1] == pytest.approx(PhysicalParams().theta_max)   # 12 V opens to the stop
+    assert angles[-1] == pytest.approx(PhysicalParams().theta_max)  # 12 V opens to the stop
     assert all(b >= a - 1e-12 for a, b in zip(angles, angles[1:]))
     assert max(probe.seen[contract.TRUTH_VOLTAGE_APPLIED]) == 12.0
     plant.destroy_node()
@@ -90,8 +99,14 @@ def test_realtime_watchdog_returns_plate_to_limp_home(ros_context):
 
 def test_non_finite_commands_are_rejected_and_counted(ros_context):
     plant, probe, ex = _setup(ros_context, lockstep=True)
-    assert spin_until(ex, lambda: plant.count_publishers(contract.VOLTAGE) > 0
-                      and probe.count_subscribers(contract.CLOCK_TOPIC) > 0, 10)
+    assert spin_until(
+        ex,
+        lambda: (
+            plant.count_publishers(contract.VOLTAGE) > 0
+            and probe.count_subscribers(contract.CLOCK_TOPIC) > 0
+        ),
+        10,
+    )
     commands = [3.0, math.nan, math.inf, -math.inf, 1e300]
     for k in range(len(commands) + 1):
         probe.publish_tick(k, plant.period)
@@ -115,8 +130,11 @@ def test_params_are_read_only_and_validated(ros_context):
     assert not result.successful
     plant.destroy_node()
     with pytest.raises(ValueError, match="theta_min"):
-        PlantNode(context=ros_context, parameter_overrides=[Parameter("theta_min", value=2.0)],
-                  name="bad_plant")
+        PlantNode(
+            context=ros_context,
+            parameter_overrides=[Parameter("theta_min", value=2.0)],
+            name="bad_plant",
+        )
 
 
 def test_params_file_is_loaded(domain_id, tmp_path):
@@ -124,13 +142,22 @@ def test_params_file_is_loaded(domain_id, tmp_path):
     import rclpy
     from rclpy.context import Context
 
-    from etv_plant.parameters import PARAMS_DIR
+    from etv_core.parameters import PARAMS_DIR
+
     override = tmp_path / "mine.yaml"
     override.write_text("etv_plant:\n  ros__parameters:\n    Fs: 0.3\n    theta_init: 0.7\n")
     ctx = Context()
-    rclpy.init(context=ctx, domain_id=domain_id,
-               args=["--ros-args", "--params-file", str(PARAMS_DIR / "dv-e5.yaml"),
-                     "--params-file", str(override)])
+    rclpy.init(
+        context=ctx,
+        domain_id=domain_id,
+        args=[
+            "--ros-args",
+            "--params-file",
+            str(PARAMS_DIR / "dv-e5.yaml"),
+            "--params-file",
+            str(override),
+        ],
+    )
     try:
         plant = PlantNode(context=ctx)
         assert plant.physical.J == 0.0021 and plant.physical.Fs == 0.3

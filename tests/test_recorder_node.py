@@ -1,4 +1,5 @@
 """The recorder node: nothing lost, bags readable by rosbags, signals finalise the bag."""
+
 from __future__ import annotations
 
 import os
@@ -17,22 +18,23 @@ from rclpy.time import Time
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
-from ros_ws import contract
-from ros_ws.bag_reader import read_bag
-from ros_ws.entry import make_executor
-from ros_ws.env import prepare_ros_env
-from ros_ws.bag_writer import qos_profile
-from ros_ws.recorder_node import Recorder, main, offered_qos
+from etv_bag.bag_reader import read_bag
+from etv_bag.bag_writer import qos_profile
+from etv_bag.recorder_node import Recorder, main, offered_qos
+from etv_core import contract
+from etv_ros.entry import make_executor
+from etv_ros.env import prepare_ros_env
+from etv_ros.qos import clock_qos, topic_qos
 
 N = 300
 TOTAL = N * len(contract.TOPIC_TYPES)
 
 
 def _publishers(node) -> dict:
-    pubs = {t: node.create_publisher(Float64, t, contract.topic_qos())
-            for t in contract.DATA_TOPICS}
-    pubs[contract.DIAGNOSTICS] = node.create_publisher(DiagnosticArray, contract.DIAGNOSTICS,
-                                                       contract.topic_qos())
+    pubs = {t: node.create_publisher(Float64, t, topic_qos()) for t in contract.DATA_TOPICS}
+    pubs[contract.DIAGNOSTICS] = node.create_publisher(
+        DiagnosticArray, contract.DIAGNOSTICS, topic_qos()
+    )
     return pubs
 
 
@@ -45,8 +47,9 @@ def _publish_tick(pubs: dict, k: int) -> None:
 
 def _publish_all(executor, pubs: dict, done, n: int = N) -> None:
     """Publish n ticks, never more than a few ticks ahead of ``done(published)``."""
-    assert spin_until(executor, lambda: all(p.get_subscription_count() for p in pubs.values()),
-                      timeout=20.0), "recorder never matched the publishers"
+    assert spin_until(
+        executor, lambda: all(p.get_subscription_count() for p in pubs.values()), timeout=20.0
+    ), "recorder never matched the publishers"
     for k in range(n):
         _publish_tick(pubs, k)
         published = (k + 1) * len(pubs)
@@ -56,6 +59,7 @@ def _publish_all(executor, pubs: dict, done, n: int = N) -> None:
 
 def _rosbags_counts_and_values(bag_dir: Path) -> tuple[dict, dict]:
     from rosbags.highlevel import AnyReader
+
     counts, values = {}, {}
     with AnyReader([bag_dir]) as reader:
         for conn, _, raw in reader.messages():
@@ -73,8 +77,11 @@ def test_recorded_equals_published(ros_context, tmp_path, executor_kind):
     recorder = Recorder(tmp_path / "run", context=ros_context)
     node = rclpy.create_node("etv_test_publisher", context=ros_context)
     pubs = _publishers(node)
-    executor = (make_executor(ros_context) if executor_kind == "events"
-                else SingleThreadedExecutor(context=ros_context))
+    executor = (
+        make_executor(ros_context)
+        if executor_kind == "events"
+        else SingleThreadedExecutor(context=ros_context)
+    )
     executor.add_node(recorder)
     executor.add_node(node)
     try:
@@ -92,49 +99,63 @@ def test_recorded_equals_published(ros_context, tmp_path, executor_kind):
         assert values[topic] == [k + i / 100.0 for k in range(N)]
     assert values[contract.DIAGNOSTICS] == list(range(N))
     bag = read_bag(recorder.bag_dir)
-    by_topic = {t["topic_metadata"]["name"]: t["topic_metadata"]["type_description_hash"]
-                for t in bag.metadata["topics_with_message_count"]}
-    assert by_topic == hashes          # RIHS01 as rclpy reports it for the publishers
+    by_topic = {
+        t["topic_metadata"]["name"]: t["topic_metadata"]["type_description_hash"]
+        for t in bag.metadata["topics_with_message_count"]
+    }
+    assert by_topic == hashes  # RIHS01 as rclpy reports it for the publishers
     assert bag.custom_data["log_time_clock"] == "system"
     angle = bag.topics[contract.ANGLE]
-    assert (angle.log_time >= angle.publish_time).all()   # both system clock: receipt after send
+    assert (angle.log_time >= angle.publish_time).all()  # both system clock: receipt after send
 
 
 def test_log_time_is_sim_time(ros_context, tmp_path):
-    recorder = Recorder(tmp_path / "sim", context=ros_context, use_sim_time=True,
-                        topics={contract.ANGLE: contract.FLOAT64,
-                                contract.CLOCK_TOPIC: contract.CLOCK})
+    recorder = Recorder(
+        tmp_path / "sim",
+        context=ros_context,
+        use_sim_time=True,
+        topics={contract.ANGLE: contract.FLOAT64, contract.CLOCK_TOPIC: contract.CLOCK},
+    )
     node = rclpy.create_node("etv_test_clock", context=ros_context)
-    clock_pub = node.create_publisher(Clock, contract.CLOCK_TOPIC, contract.clock_qos())
-    pub = node.create_publisher(Float64, contract.ANGLE, contract.topic_qos())
+    clock_pub = node.create_publisher(Clock, contract.CLOCK_TOPIC, clock_qos())
+    pub = node.create_publisher(Float64, contract.ANGLE, topic_qos())
     executor = make_executor(ros_context)
     executor.add_node(recorder)
     executor.add_node(node)
     sim_ns = 5_250_000_000
     try:
-        assert spin_until(executor, lambda: clock_pub.get_subscription_count() > 0
-                          and pub.get_subscription_count() > 0, timeout=20.0)
+        assert spin_until(
+            executor,
+            lambda: clock_pub.get_subscription_count() > 0 and pub.get_subscription_count() > 0,
+            timeout=20.0,
+        )
         clock_pub.publish(Clock(clock=Time(nanoseconds=sim_ns).to_msg()))
         assert spin_until(executor, lambda: recorder.get_clock().now().nanoseconds == sim_ns)
         wall_before = time.time_ns()
         for k in range(10):
             pub.publish(Float64(data=float(k)))
-        assert spin_until(executor, lambda: recorder.recorded(contract.ANGLE) == 10
-                          and recorder.recorded(contract.CLOCK_TOPIC) == 1)
-        clock_hash = str(node.get_publishers_info_by_topic(contract.CLOCK_TOPIC)[0]
-                         .topic_type_hash)
+        assert spin_until(
+            executor,
+            lambda: (
+                recorder.recorded(contract.ANGLE) == 10
+                and recorder.recorded(contract.CLOCK_TOPIC) == 1
+            ),
+        )
+        clock_hash = str(node.get_publishers_info_by_topic(contract.CLOCK_TOPIC)[0].topic_type_hash)
     finally:
         executor.shutdown()
         recorder.destroy_node()
         node.destroy_node()
     bag = read_bag(recorder.bag_dir)
     angle = bag.topics[contract.ANGLE]
-    assert angle.log_time.tolist() == [sim_ns] * 10           # node clock: simulated time
-    assert (angle.publish_time >= wall_before).all()         # source timestamp: system clock
+    assert angle.log_time.tolist() == [sim_ns] * 10  # node clock: simulated time
+    assert (angle.publish_time >= wall_before).all()  # source timestamp: system clock
     assert bag.custom_data["log_time_clock"] == "ros_time_sim"
     assert bag.topics[contract.CLOCK_TOPIC].messages[0].clock.sec == 5
-    meta = {t["topic_metadata"]["name"]: t["topic_metadata"]
-            for t in bag.metadata["topics_with_message_count"]}
+    meta = {
+        t["topic_metadata"]["name"]: t["topic_metadata"]
+        for t in bag.metadata["topics_with_message_count"]
+    }
     assert meta[contract.CLOCK_TOPIC]["type_description_hash"] == clock_hash
     counts, _ = _rosbags_counts_and_values(recorder.bag_dir)
     assert counts == {contract.ANGLE: 10, contract.CLOCK_TOPIC: 1}
@@ -154,14 +175,19 @@ def _on_disk(bag_dir: Path) -> int:
         return 0
 
 
-@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT, signal.SIGKILL],
-                         ids=["SIGTERM", "SIGINT", "SIGKILL"])
+@pytest.mark.parametrize(
+    "sig", [signal.SIGTERM, signal.SIGINT, signal.SIGKILL], ids=["SIGTERM", "SIGINT", "SIGKILL"]
+)
 def test_signal_leaves_readable_bag(ros_context, domain_id, tmp_path, sig):
     bag_dir = tmp_path / "proc"
     exe = Path(sys.executable).with_name("etv-record")
-    proc = subprocess.Popen([str(exe), "--out", str(bag_dir), "--flush-period", "0.1"],
-                            env=_recorder_env(domain_id), stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [str(exe), "--out", str(bag_dir), "--flush-period", "0.1"],
+        env=_recorder_env(domain_id),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     node = rclpy.create_node("etv_test_signal", context=ros_context)
     pubs = _publishers(node)
     executor = make_executor(ros_context)
@@ -170,7 +196,7 @@ def test_signal_leaves_readable_bag(ros_context, domain_id, tmp_path, sig):
     try:
         last = {"t": 0.0, "n": 0}
 
-        def flushed(count: int) -> bool:      # what the recorder has put on disk
+        def flushed(count: int) -> bool:  # what the recorder has put on disk
             if last["n"] < count and time.monotonic() - last["t"] > 0.1:
                 last["t"], last["n"] = time.monotonic(), _on_disk(bag_dir)
             return last["n"] >= count
@@ -196,9 +222,10 @@ def test_signal_leaves_readable_bag(ros_context, domain_id, tmp_path, sig):
 
 
 def test_offered_qos_is_the_contract_profile():
-    assert offered_qos(contract.topic_qos()) == [
-        qos_profile("keep_last", contract.QOS.depth, "reliable", "volatile")]
-    assert offered_qos(contract.clock_qos())[0]["reliability"] == "reliable"
+    assert offered_qos(topic_qos()) == [
+        qos_profile("keep_last", contract.QOS.depth, "reliable", "volatile")
+    ]
+    assert offered_qos(clock_qos())[0]["reliability"] == "reliable"
 
 
 def test_cli_help_and_bad_output(tmp_path, capsys):

@@ -1,4 +1,6 @@
-"""In-process tests of the etv_reference node: realtime and lockstep output, diagnostics, parameters."""
+"""In-process tests of the etv_reference node: realtime and lockstep output, diagnostics,
+parameters."""
+
 from __future__ import annotations
 
 import math
@@ -12,10 +14,11 @@ import time
 import pytest
 from conftest import spin_until
 
-from etv_plant.errors import ParameterError
+from etv_core import contract
+from etv_core.errors import ParameterError
 from etv_reference.node import ReferenceNode, main
 from etv_reference.profiles import Reference, ReferenceConfig
-from ros_ws import contract
+from etv_ros.qos import clock_qos, topic_qos
 
 HALF_PI = math.pi / 2
 
@@ -25,6 +28,7 @@ def probe(ros_context):
     """(executor, node) on the private context; the probe node collects the outputs."""
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
+
     executor = SingleThreadedExecutor(context=ros_context)
     node = Node("probe", context=ros_context)
     executor.add_node(node)
@@ -38,20 +42,26 @@ def probe(ros_context):
 
 def collect(node, topic, msg_type):
     got = []
-    node.create_subscription(msg_type, topic, got.append, contract.topic_qos())
+    node.create_subscription(msg_type, topic, got.append, topic_qos())
     return got
 
 
 def start(executor, ref_node, *subscriptions_of):
     """Wait until the reference publisher (and the probe's publishers) are matched, then spin it."""
     pub = next(p for p in ref_node.publishers if p.topic_name == contract.REFERENCE)
-    assert spin_until(executor, lambda: pub.get_subscription_count() >= 1
-                      and all(p.get_subscription_count() >= 1 for p in subscriptions_of))
+    assert spin_until(
+        executor,
+        lambda: (
+            pub.get_subscription_count() >= 1
+            and all(p.get_subscription_count() >= 1 for p in subscriptions_of)
+        ),
+    )
     executor.add_node(ref_node)
 
 
 def clock_msg(t: float):
     from rosgraph_msgs.msg import Clock
+
     msg = Clock()
     ns = round(t * 1e9)
     msg.clock.sec, msg.clock.nanosec = divmod(ns, 1_000_000_000)
@@ -64,9 +74,10 @@ def levels(diags):
 
 def test_realtime_follows_the_pwm(ros_context, probe):
     from std_msgs.msg import Float64
+
     executor, node = probe
     got = collect(node, contract.REFERENCE, Float64)
-    config = ReferenceConfig(frequency=10.0)           # 10 ticks per period at 100 Hz
+    config = ReferenceConfig(frequency=10.0)  # 10 ticks per period at 100 Hz
     ref_node = ReferenceNode(config, context=ros_context, rate_hz=100.0)
     start(executor, ref_node)
     assert spin_until(executor, lambda: len(got) >= 30)
@@ -79,10 +90,11 @@ def test_lockstep_one_message_per_tick(ros_context, probe):
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
     from rosgraph_msgs.msg import Clock
     from std_msgs.msg import Float64
+
     executor, node = probe
     got = collect(node, contract.REFERENCE, Float64)
     diags = collect(node, contract.DIAGNOSTICS, DiagnosticArray)
-    clock = node.create_publisher(Clock, contract.CLOCK_TOPIC, contract.clock_qos())
+    clock = node.create_publisher(Clock, contract.CLOCK_TOPIC, clock_qos())
     config = ReferenceConfig(frequency=50.0, duty=0.25)  # 20 ticks per period at 1 kHz
     ref_node = ReferenceNode(config, context=ros_context, lockstep=True)
     start(executor, ref_node, clock)
@@ -94,7 +106,7 @@ def test_lockstep_one_message_per_tick(ros_context, probe):
         assert len(got) == k + 1
         assert got[k].data == ref.value(k / 1000.0)[0]
     assert [m.data for m in got[:20]] == [HALF_PI] * 5 + [0.0] * 15
-    for _ in range(10):                  # no tick, no message
+    for _ in range(10):  # no tick, no message
         executor.spin_once(timeout_sec=0.02)
     assert len(got) == 41
     assert spin_until(executor, lambda: len(diags) >= 1)
@@ -105,19 +117,22 @@ def test_lockstep_papers_scenario_and_runtime_parameter(ros_context, probe):
     from rclpy.parameter import Parameter
     from rosgraph_msgs.msg import Clock
     from std_msgs.msg import Float64
+
     executor, node = probe
     got = collect(node, contract.REFERENCE, Float64)
-    clock = node.create_publisher(Clock, contract.CLOCK_TOPIC, contract.clock_qos())
-    ref_node = ReferenceNode(context=ros_context, parameter_overrides=[
-        Parameter("lockstep", value=True), Parameter("rate_hz", value=20.0)])
+    clock = node.create_publisher(Clock, contract.CLOCK_TOPIC, clock_qos())
+    ref_node = ReferenceNode(
+        context=ros_context,
+        parameter_overrides=[Parameter("lockstep", value=True), Parameter("rate_hz", value=20.0)],
+    )
     assert ref_node.get_parameter("use_sim_time").value is True
     start(executor, ref_node, clock)
-    clock.publish(clock_msg(2.5))                      # ticks 0..50 at once
+    clock.publish(clock_msg(2.5))  # ticks 0..50 at once
     assert spin_until(executor, lambda: len(got) >= 51)
-    clock.publish(clock_msg(5.0))                      # ticks 51..100
+    clock.publish(clock_msg(5.0))  # ticks 51..100
     assert spin_until(executor, lambda: len(got) >= 101)
     data = [m.data for m in got]
-    assert data == [HALF_PI] * 50 + [0.0] * 50 + [HALF_PI]   # open, close at 2.5 s, open at 5 s
+    assert data == [HALF_PI] * 50 + [0.0] * 50 + [HALF_PI]  # open, close at 2.5 s, open at 5 s
     assert ref_node.set_parameters([Parameter("amplitude", value=1.0)])[0].successful
     clock.publish(clock_msg(5.05))
     assert spin_until(executor, lambda: len(got) >= 102)
@@ -128,10 +143,11 @@ def test_clamped_requests_are_counted_and_warned(ros_context, probe):
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
     from rosgraph_msgs.msg import Clock
     from std_msgs.msg import Float64
+
     executor, node = probe
     got = collect(node, contract.REFERENCE, Float64)
     diags = collect(node, contract.DIAGNOSTICS, DiagnosticArray)
-    clock = node.create_publisher(Clock, contract.CLOCK_TOPIC, contract.clock_qos())
+    clock = node.create_publisher(Clock, contract.CLOCK_TOPIC, clock_qos())
     config = ReferenceConfig(kind="step", amplitude=2.0, start_time=0.0)
     ref_node = ReferenceNode(config, context=ros_context, lockstep=True, rate_hz=10.0)
     start(executor, ref_node, clock)
@@ -139,7 +155,7 @@ def test_clamped_requests_are_counted_and_warned(ros_context, probe):
     assert spin_until(executor, lambda: len(got) >= 1 and len(diags) >= 1)
     assert levels(diags)[0] == (DiagnosticStatus.WARN, {"clamped": "1"})
     assert "clamped" in diags[0].status[0].message
-    clock.publish(clock_msg(1.0))                      # tick 10 publishes diagnostics
+    clock.publish(clock_msg(1.0))  # tick 10 publishes diagnostics
     assert spin_until(executor, lambda: len(got) >= 11 and len(diags) >= 2)
     assert [m.data for m in got] == [HALF_PI] * 11
     assert levels(diags)[-1] == (DiagnosticStatus.WARN, {"clamped": "11"})
@@ -147,8 +163,11 @@ def test_clamped_requests_are_counted_and_warned(ros_context, probe):
 
 def test_parameters(ros_context, tmp_path):
     from rclpy.parameter import Parameter
-    node = ReferenceNode(context=ros_context, parameter_overrides=[
-        Parameter("kind", value="sine"), Parameter("frequency", value=1.0)])
+
+    node = ReferenceNode(
+        context=ros_context,
+        parameter_overrides=[Parameter("kind", value="sine"), Parameter("frequency", value=1.0)],
+    )
     assert node.config == ReferenceConfig(kind="sine", frequency=1.0)
     assert node.describe_parameter("duty").floating_point_range[0].to_value == 1.0
     assert node.describe_parameter("rate_hz").read_only
@@ -163,8 +182,9 @@ def test_parameters(ros_context, tmp_path):
     with pytest.raises(ParameterError, match="duty"):
         ReferenceNode(context=ros_context, parameter_overrides=[Parameter("duty", value=2.0)])
     with pytest.raises(ParameterError, match="file not found"):
-        ReferenceNode(ReferenceConfig(kind="csv", csv_path=str(tmp_path / "no.csv")),
-                      context=ros_context)
+        ReferenceNode(
+            ReferenceConfig(kind="csv", csv_path=str(tmp_path / "no.csv")), context=ros_context
+        )
 
 
 def test_help_lists_the_parameters(capsys):
@@ -172,8 +192,18 @@ def test_help_lists_the_parameters(capsys):
         main(["etv-reference", "--help"])
     assert info.value.code == 0
     out = capsys.readouterr().out
-    for name in ("kind", "amplitude", "offset", "frequency", "duty", "csv_path", "rate_hz",
-                 "lockstep", "angle_max", "--lockstep"):
+    for name in (
+        "kind",
+        "amplitude",
+        "offset",
+        "frequency",
+        "duty",
+        "csv_path",
+        "rate_hz",
+        "lockstep",
+        "angle_max",
+        "--lockstep",
+    ):
         assert name in out
 
 
@@ -185,11 +215,19 @@ def test_main_reports_a_bad_parameter_in_one_line(domain_id, monkeypatch, capsys
 
 
 def test_ctrl_c_exits_cleanly(domain_id):
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), RCUTILS_LOGGING_BUFFERED_STREAM="0",
-               PYTHONUNBUFFERED="1")
-    proc = subprocess.Popen([sys.executable, "-m", "etv_reference.node", "--ros-args",
-                             "-p", "rate_hz:=50.0"], env=env, stderr=subprocess.PIPE,
-                            stdout=subprocess.PIPE, text=True)
+    env = dict(
+        os.environ,
+        ROS_DOMAIN_ID=str(domain_id),
+        RCUTILS_LOGGING_BUFFERED_STREAM="0",
+        PYTHONUNBUFFERED="1",
+    )
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "etv_reference.node", "--ros-args", "-p", "rate_hz:=50.0"],
+        env=env,
+        stderr=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
     try:
         sel = selectors.DefaultSelector()
         sel.register(proc.stderr, selectors.EVENT_READ)

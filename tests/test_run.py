@@ -1,4 +1,5 @@
 """etv-run end to end: lockstep determinism, agreement with the pure cores, both layouts."""
+
 from __future__ import annotations
 
 import os
@@ -8,16 +9,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from ros_ws import contract
-from ros_ws.bag_reader import read_bag
-from ros_ws.gains import load_gains
-from ros_ws.run import main as run_main
-from ros_ws.run import run
-from ros_ws.scenario import load_scenario
-from ros_ws.simulate import simulate
-
 from conftest import next_domain_id
+
+from etv_bag.bag_reader import read_bag
+from etv_bringup.run import main as run_main
+from etv_bringup.run import run
+from etv_bringup.scenario import load_scenario
+from etv_bringup.simulate import simulate
+from etv_core import contract
+from etv_core.gains_format import load_gains
 
 PAPER = load_scenario("paper")
 
@@ -53,33 +53,60 @@ def test_lockstep_is_bit_for_bit_reproducible_and_equals_the_pure_cores(tmp_path
 
 
 def test_other_seed_changes_the_disturbance(tmp_path):
-    a = run(PAPER.with_overrides(duration=0.2, seed=1), out=tmp_path / "a",
-            domain_id=next_domain_id(), progress=False)
-    b = run(PAPER.with_overrides(duration=0.2, seed=2), out=tmp_path / "b",
-            domain_id=next_domain_id(), progress=False)
+    a = run(
+        PAPER.with_overrides(duration=0.2, seed=1),
+        out=tmp_path / "a",
+        domain_id=next_domain_id(),
+        progress=False,
+    )
+    b = run(
+        PAPER.with_overrides(duration=0.2, seed=2),
+        out=tmp_path / "b",
+        domain_id=next_domain_id(),
+        progress=False,
+    )
     da = _values(a.bag)[contract.TRUTH_DISTURBANCE]
     db = _values(b.bag)[contract.TRUTH_DISTURBANCE]
     assert not np.array_equal(da, db)
 
 
 def test_realtime_in_process_runs_and_records_everything(tmp_path):
-    result = run(PAPER.with_overrides(duration=1.0), mode="realtime", out=tmp_path / "rt",
-                 domain_id=next_domain_id(), progress=False)
+    result = run(
+        PAPER.with_overrides(duration=1.0),
+        mode="realtime",
+        out=tmp_path / "rt",
+        domain_id=next_domain_id(),
+        progress=False,
+    )
     bag = read_bag(result.bag)
     counts = {t: len(bag.topics[t].values) for t in contract.DATA_TOPICS}
-    assert min(counts.values()) > 300          # ~1000 ticks on a loaded 2-core machine
+    assert min(counts.values()) > 300  # ~1000 ticks on a loaded 2-core machine
     angle = bag.topics[contract.TRUTH_ANGLE].values
-    assert _median_tracking_error(bag) < 0.01                # the loop closed in realtime
-    assert np.ptp(angle) > 1.0                               # ... and moved the plate
+    assert _median_tracking_error(bag) < 0.01  # the loop closed in realtime
+    assert np.ptp(angle) > 1.0  # ... and moved the plate
 
 
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])
 def test_many_processes(tmp_path, mode):
     out = tmp_path / mode
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    cmd = [str(Path(sys.executable).parent / "etv-run"), "--scenario", "paper", "--mode", mode,
-           "--processes", "many", "--duration", "1.0", "--out", str(out), "--no-plots",
-           "--quiet", "--domain-id", str(next_domain_id())]
+    cmd = [
+        str(Path(sys.executable).parent / "etv-run"),
+        "--scenario",
+        "paper",
+        "--mode",
+        mode,
+        "--processes",
+        "many",
+        "--duration",
+        "1.0",
+        "--out",
+        str(out),
+        "--no-plots",
+        "--quiet",
+        "--domain-id",
+        str(next_domain_id()),
+    ]
     proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=240)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert "Traceback" not in proc.stderr

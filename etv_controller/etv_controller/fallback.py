@@ -16,13 +16,13 @@
 The estimate is checked for every strategy, also for those that control on the
 measured angle (``pid``): it carries the observer's fault flag.
 """
+
 from __future__ import annotations
 
 import math
 
-from etv_plant.errors import ParameterError
-
-from . import strategies
+from etv_controller import strategies
+from etv_core.errors import ParameterError
 
 PLAUSIBLE_ANGLE = 10.0
 """[rad] no throttle angle, estimate or reference is larger in magnitude."""
@@ -40,8 +40,11 @@ class SafeController:
     """Input checks and safe fallback around a controller core."""
 
     def __init__(self, core, fallback_ticks: int = 10):
-        if isinstance(fallback_ticks, bool) or not isinstance(fallback_ticks, int) \
-                or fallback_ticks < 1:
+        if (
+            isinstance(fallback_ticks, bool)
+            or not isinstance(fallback_ticks, int)
+            or fallback_ticks < 1
+        ):
             raise ParameterError(f"fallback_ticks must be an integer >= 1, got {fallback_ticks!r}")
         self.core = core
         self.fallback_ticks = fallback_ticks
@@ -50,15 +53,18 @@ class SafeController:
         self.u = 0.0
         self.rejected = 0
         self.fallback = False
-        self.fallbacks = 0        # times the fallback engaged
-        self.recoveries = 0       # times control resumed after a fallback
+        self.fallbacks = 0  # times the fallback engaged
+        self.recoveries = 0  # times control resumed after a fallback
         self.fallback_ticks_total = 0
-        self._run = 0             # consecutive rejected ticks
+        self._run = 0  # consecutive rejected ticks
 
     def valid(self, x_hat, y: float, y_d: float) -> bool:
         x1, x2 = float(x_hat[0]), float(x_hat[1])
-        ok = (_plausible(x1, PLAUSIBLE_ANGLE) and _plausible(x2, PLAUSIBLE_VELOCITY)
-              and _plausible(y_d, PLAUSIBLE_ANGLE))
+        ok = (
+            _plausible(x1, PLAUSIBLE_ANGLE)
+            and _plausible(x2, PLAUSIBLE_VELOCITY)
+            and _plausible(y_d, PLAUSIBLE_ANGLE)
+        )
         return ok and (not self.measured or _plausible(y, PLAUSIBLE_ANGLE))
 
     def update(self, dt: float, x_hat, y: float, y_d: float) -> float:

@@ -17,6 +17,7 @@ has confirmed a sensor fault, so that fault lands here. In realtime an estimate
 older than ``input_timeout`` counts as invalid (observer gone); a stale
 reference is held (it is a set-point).
 """
+
 from __future__ import annotations
 
 import math
@@ -25,15 +26,16 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from std_msgs.msg import Float64
 
-from etv_observer.node import gains_from_node
-from ros_ws import contract
-from ros_ws.diagnostics import ERROR, OK, WARN, Health
-from ros_ws.loop import Input, TickLoop, declare_loop_params, loop_overrides
-from ros_ws.node_params import DataclassParams, Spec
-
-from . import strategies
-from .fallback import SafeController
-from .pdc import STRATEGIES, ControllerConfig
+from etv_controller import strategies
+from etv_controller.fallback import SafeController
+from etv_controller.pdc import STRATEGIES, ControllerConfig
+from etv_core import contract
+from etv_design.synthesis import loop_gains
+from etv_ros.diagnostics import ERROR, OK, WARN, Health
+from etv_ros.loop import Input, TickLoop, declare_loop_params, loop_overrides
+from etv_ros.node_gains import gains_from_node
+from etv_ros.node_params import DataclassParams, Spec
+from etv_ros.qos import topic_qos
 
 SPECS = {
     "strategy": Spec(f"control law: {' | '.join(STRATEGIES)}", read_only=True),
@@ -47,33 +49,55 @@ SPECS = {
 class ControllerNode(Node):
     """The PDC law on the contract topics."""
 
-    def __init__(self, *, context=None, lockstep: bool | None = None,
-                 rate_hz: float | None = None, parameter_overrides=None,
-                 name: str = "etv_controller"):
+    def __init__(
+        self,
+        *,
+        context=None,
+        lockstep: bool | None = None,
+        rate_hz: float | None = None,
+        parameter_overrides=None,
+        name: str = "etv_controller",
+    ):
         overrides = loop_overrides(lockstep, rate_hz) + list(parameter_overrides or [])
         super().__init__(name, context=context, parameter_overrides=overrides)
         lockstep, rate = declare_loop_params(self)
         self.period = 1.0 / rate
-        gains = gains_from_node(self)
-        self._params = DataclassParams(self, ControllerConfig(), SPECS,
-                                       on_change=self._on_config)
-        self.controller = strategies.make_controller(self._params.value, gains,
-                                                     self.get_parameter("params").value)
+        gains = gains_from_node(self, loop_gains)
+        self._params = DataclassParams(self, ControllerConfig(), SPECS, on_change=self._on_config)
+        self.controller = strategies.make_controller(
+            self._params.value, gains, self.get_parameter("params").value
+        )
         self.safe = SafeController(self.controller, self._params.value.fallback_ticks)
-        self.declare_parameter("input_timeout", 0.05, ParameterDescriptor(
-            description="realtime: an estimate older than this is invalid (observer gone) [s]",
-            read_only=True))
+        self.declare_parameter(
+            "input_timeout",
+            0.05,
+            ParameterDescriptor(
+                description="realtime: an estimate older than this is invalid (observer gone) [s]",
+                read_only=True,
+            ),
+        )
         self._input_timeout = self.get_parameter("input_timeout").value
         self._estimate_age = 0
-        self._started = False         # realtime: a first finite estimate has arrived
-        self._pub = self.create_publisher(Float64, contract.VOLTAGE, contract.topic_qos())
+        self._started = False  # realtime: a first finite estimate has arrived
+        self._pub = self.create_publisher(Float64, contract.VOLTAGE, topic_qos())
         self.health = Health(self, "etv_controller")
-        extra = ([Input(contract.ANGLE)]
-                 if strategies.uses_measured_angle(self._params.value.strategy) else [])
-        self.loop = TickLoop(self, self._step, [Input(contract.ESTIMATE_ANGLE),
-                                                Input(contract.ESTIMATE_VELOCITY),
-                                                Input(contract.REFERENCE)] + extra,
-                             self.period, lockstep)
+        extra = (
+            [Input(contract.ANGLE)]
+            if strategies.uses_measured_angle(self._params.value.strategy)
+            else []
+        )
+        self.loop = TickLoop(
+            self,
+            self._step,
+            [
+                Input(contract.ESTIMATE_ANGLE),
+                Input(contract.ESTIMATE_VELOCITY),
+                Input(contract.REFERENCE),
+            ]
+            + extra,
+            self.period,
+            lockstep,
+        )
         self.health.watch(self.loop)
 
     def _on_config(self, config: ControllerConfig) -> None:
@@ -86,20 +110,25 @@ class ControllerNode(Node):
         if not self._started and not loop.lockstep:
             self._started = math.isfinite(x_hat[0]) and math.isfinite(x_hat[1])
         if not self._started and not loop.lockstep:
-            self._pub.publish(Float64(data=0.0))      # no estimate yet: the safe command
+            self._pub.publish(Float64(data=0.0))  # no estimate yet: the safe command
             if self.health.level == OK:
                 self.health.set(WARN, "waiting for the first estimate; commanding 0 V")
             self.health.maybe_publish(tick)
             return
         if not loop.lockstep:
-            self._estimate_age = (0 if loop.fresh[contract.ESTIMATE_ANGLE]
-                                  else self._estimate_age + 1)
+            self._estimate_age = (
+                0 if loop.fresh[contract.ESTIMATE_ANGLE] else self._estimate_age + 1
+            )
             if self._estimate_age * self.period > self._input_timeout:
-                x_hat = (math.nan, math.nan)          # the observer is gone
+                x_hat = (math.nan, math.nan)  # the observer is gone
                 self.health.count("stale_estimate_ticks")
         before, was_fallback = safe.rejected, safe.fallback
-        u = safe.update(self.period if tick > 0 else 0.0, x_hat,
-                        inputs.get(contract.ANGLE, 0.0), inputs[contract.REFERENCE])
+        u = safe.update(
+            self.period if tick > 0 else 0.0,
+            x_hat,
+            inputs.get(contract.ANGLE, 0.0),
+            inputs[contract.REFERENCE],
+        )
         self._pub.publish(Float64(data=u))
         c = self.health.counters
         c["rejected_inputs"] = safe.rejected
@@ -108,8 +137,11 @@ class ControllerNode(Node):
         c["recoveries"] = safe.recoveries
         if safe.fallback:
             if not was_fallback:
-                self.health.set(ERROR, f"fallback at tick {tick}: no valid input for "
-                                       f"{safe.fallback_ticks} ticks, commanding 0 V (limp-home)")
+                self.health.set(
+                    ERROR,
+                    f"fallback at tick {tick}: no valid input for "
+                    f"{safe.fallback_ticks} ticks, commanding 0 V (limp-home)",
+                )
                 self.get_logger().error(self.health.message)
                 self.health.publish()
         elif was_fallback:
@@ -125,6 +157,12 @@ class ControllerNode(Node):
 
 def main(argv=None) -> int:
     """Run the controller node (``etv-controller --help``)."""
-    from ros_ws.entry import node_main
-    return node_main("etv-controller", __doc__,
-                     ["gains_file", "params", *SPECS, "lockstep", "rate_hz"], ControllerNode, argv)
+    from etv_ros.entry import node_main
+
+    return node_main(
+        "etv-controller",
+        __doc__,
+        ["gains_file", "params", *SPECS, "lockstep", "rate_hz"],
+        ControllerNode,
+        argv,
+    )

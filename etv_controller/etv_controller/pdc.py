@@ -15,6 +15,7 @@ Strategies:
 * ``paper``: the paper's law (20), ``u = -sum h_i (K_i x_hat + y_d)``, kept so
   users can see that it does not make the angle follow ``y_d``.
 """
+
 from __future__ import annotations
 
 import math
@@ -22,10 +23,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from etv_plant.errors import ParameterError
+from etv_core.errors import ParameterError
 
 PDC_STRATEGIES = ("tracking", "paper")
-
 
 
 STRATEGIES = PDC_STRATEGIES + ("switched-uio", "pid")
@@ -37,23 +37,32 @@ class ControllerConfig:
     """Tuning of the PDC core beyond the LMI gains."""
 
     strategy: str = "tracking"
-    ki: float = 3000.0            # integral gain [V/(rad s)]
-    integral_zone: float = 0.05   # |y_d - x_hat_1| below which the integrator runs [rad]
-    v_supply: float = 12.0        # saturation [V]
-    fallback_ticks: int = 10      # consecutive rejected ticks before the safe 0 V command
+    ki: float = 3000.0  # integral gain [V/(rad s)]
+    integral_zone: float = 0.05  # |y_d - x_hat_1| below which the integrator runs [rad]
+    v_supply: float = 12.0  # saturation [V]
+    fallback_ticks: int = 10  # consecutive rejected ticks before the safe 0 V command
 
     def __post_init__(self):
-        if isinstance(self.fallback_ticks, bool) or not isinstance(self.fallback_ticks, int) \
-                or self.fallback_ticks < 1:
-            raise ParameterError(f"fallback_ticks must be an integer >= 1, "
-                                 f"got {self.fallback_ticks!r}")
+        if (
+            isinstance(self.fallback_ticks, bool)
+            or not isinstance(self.fallback_ticks, int)
+            or self.fallback_ticks < 1
+        ):
+            raise ParameterError(
+                f"fallback_ticks must be an integer >= 1, got {self.fallback_ticks!r}"
+            )
         if self.strategy not in STRATEGIES:
-            raise ParameterError(f"strategy must be one of {', '.join(STRATEGIES)}, "
-                                 f"got {self.strategy!r}")
+            raise ParameterError(
+                f"strategy must be one of {', '.join(STRATEGIES)}, got {self.strategy!r}"
+            )
         for name in ("ki", "integral_zone", "v_supply"):
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
-                    or v < 0:
+            if (
+                isinstance(v, bool)
+                or not isinstance(v, (int, float))
+                or not math.isfinite(v)
+                or v < 0
+            ):
                 raise ParameterError(f"{name} must be a finite number >= 0, got {v!r}")
         if self.v_supply <= 0:
             raise ParameterError("v_supply must be > 0")
@@ -74,19 +83,23 @@ class PDCController:
 
     def __init__(self, gains, config: ControllerConfig = ControllerConfig()):
         if config.strategy not in PDC_STRATEGIES:
-            raise ParameterError(f"PDCController runs {', '.join(PDC_STRATEGIES)}, not "
-                                 f"{config.strategy!r} (see etv_controller.strategies)")
+            raise ParameterError(
+                f"PDCController runs {', '.join(PDC_STRATEGIES)}, not "
+                f"{config.strategy!r} (see etv_controller.strategies)"
+            )
         if config.strategy == "tracking" and gains.variant != "offset":
-            raise ParameterError("the tracking strategy needs gains designed on the 'offset' "
-                                 f"model (got {gains.variant!r}); use strategy 'paper'")
+            raise ParameterError(
+                "the tracking strategy needs gains designed on the 'offset' "
+                f"model (got {gains.variant!r}); use strategy 'paper'"
+            )
         self.gains = gains
         self.config = config
         self._membership = gains.membership_functions()
-        self._K = np.asarray(gains.K, dtype=float)[:, 0, :]          # (r, n)
+        self._K = np.asarray(gains.K, dtype=float)[:, 0, :]  # (r, n)
         self._x10 = gains.reduced_params().x10
         self._a21 = float(gains.A[0, 1, 0])
         self._b = float(gains.B[0, 1, 0])
-        self._f2 = np.asarray(gains.offsets, dtype=float)[:, 1]      # (r,)
+        self._f2 = np.asarray(gains.offsets, dtype=float)[:, 1]  # (r,)
         self.z = 0.0
         self.u = 0.0
         self.rejected = 0

@@ -7,14 +7,14 @@ observer node runs with its own ``strategy: switched-uio``); ``pid`` is the
 industry baseline (:mod:`etv_controller.pid`, on the measured angle only).
 The baselines design at construction from the parameter set (fast, cached).
 """
+
 from __future__ import annotations
 
-from .pdc import PDC_STRATEGIES, ControllerConfig, PDCController
+from etv_controller.pdc import PDC_STRATEGIES, ControllerConfig, PDCController
 
 MEASURED_ANGLE = ("pid",)
 """Strategies that read ``/etv/angle`` instead of the estimate."""
-OBSERVER_FOR = {"tracking": "nuio", "paper": "nuio", "switched-uio": "switched-uio",
-                "pid": "nuio"}
+OBSERVER_FOR = {"tracking": "nuio", "paper": "nuio", "switched-uio": "switched-uio", "pid": "nuio"}
 """The observer each strategy is meant to run with (the NUIO for ``pid``: recorded, unused)."""
 CLI_NAMES = {"ts-pdc": "tracking", "switched-uio": "switched-uio", "pid": "pid"}
 """``etv-run --controller`` names -> controller ``strategy``."""
@@ -30,15 +30,20 @@ def make_controller(config: ControllerConfig, gains=None, params="dv-e5"):
     if config.strategy in PDC_STRATEGIES:
         return PDCController(gains, config)
     if config.strategy == "switched-uio":
-        from .switched import SwitchedController, design_switched
+        from etv_controller.switched import SwitchedController
+        from etv_design.switched_design import design_switched
+
         return SwitchedController(design_switched(params), config)
-    from .pid import PIDController, design_pid
+    from etv_controller.pid import PIDController
+    from etv_design.pid_design import design_pid
+
     return PIDController(design_pid(params), config)
 
 
 def step(controller, dt: float, x_hat, y: float, y_d: float) -> float:
     """One tick of any controller core: the PID gets the measured angle, the others ``x_hat``."""
-    from .pid import PIDController
+    from etv_controller.pid import PIDController
+
     if isinstance(controller, PIDController):
         return controller.update(dt, y, y_d)
     return controller.update(dt, x_hat, y_d)

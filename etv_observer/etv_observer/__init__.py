@@ -1,1 +1,14 @@
-"""Nonlinear Unknown Input Observer (NUIO) for the T-S fuzzy throttle model."""
+"""State estimators: NUIO core, switched UIO core, residual fault monitor, observer node.
+
+Modules:
+
+* ``node``: etv-observer: the NUIO as a ROS 2 node.
+* ``nuio``: The NUIO (28)-(29) as a discrete-time core: update(dt, y, u_prev) -> x_hat.
+* ``residual``: Sensor-fault detection from the observer's residual, debounced as an ECU does (pure
+  core).
+* ``strategies``: Which observer a strategy name means: the NUIO or the switched-system UIO
+  baseline.
+* ``switched_uio``: The switched-system baseline's per-mode UIO in discrete time.
+"""
+
+__all__ = ["node", "nuio", "residual", "strategies", "switched_uio"]

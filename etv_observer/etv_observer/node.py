@@ -18,6 +18,7 @@ command. In realtime a command older than ``command_timeout`` is taken as
 ``switched-uio``: the switched-system baseline's per-mode UIO, designed at
 start-up for ``params``, on the same topics.
 """
+
 from __future__ import annotations
 
 import math
@@ -26,32 +27,15 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from std_msgs.msg import Float64
 
-from ros_ws import contract
-from ros_ws.diagnostics import ERROR, OK, WARN, Health
-from ros_ws.gains import load_gains, loop_gains
-from ros_ws.loop import Input, TickLoop, declare_loop_params, loop_overrides
-from ros_ws.node_params import DataclassParams, Spec
-
-from .residual import MonitoredObserver, ResidualConfig
-
-from .strategies import OBSERVER_STRATEGIES, make_observer
-
-
-def gains_from_node(node):
-    """Load ``gains_file`` or design for ``params`` at start-up (shared with the controller)."""
-    node.declare_parameter("gains_file", "", ParameterDescriptor(
-        description="gains file written by etv-design; empty: design at start-up",
-        read_only=True))
-    node.declare_parameter("params", "dv-e5", ParameterDescriptor(
-        description="parameter set to design for when no gains_file is given", read_only=True))
-    path = node.get_parameter("gains_file").value
-    if path:
-        return load_gains(path)
-    params = node.get_parameter("params").value
-    gains = loop_gains(params)
-    node.get_logger().info(f"no gains_file: designed gains for '{params}' at start-up "
-                           f"(K = {gains.K[0, 0].round(3).tolist()})")
-    return gains
+from etv_core import contract
+from etv_design.synthesis import loop_gains
+from etv_observer.residual import MonitoredObserver, ResidualConfig
+from etv_observer.strategies import OBSERVER_STRATEGIES, make_observer
+from etv_ros.diagnostics import ERROR, OK, WARN, Health
+from etv_ros.loop import Input, TickLoop, declare_loop_params, loop_overrides
+from etv_ros.node_gains import gains_from_node
+from etv_ros.node_params import DataclassParams, Spec
+from etv_ros.qos import topic_qos
 
 RESIDUAL_SPECS = {
     "enabled": Spec("sensor-fault detection on the residual", read_only=True),
@@ -59,43 +43,68 @@ RESIDUAL_SPECS = {
     "limit": Spec("debounce counter value that confirms (latches) the fault", 1, 1000000, True),
     "increment": Spec("counter step per bad tick", 1, 1000000, True),
     "decrement": Spec("counter step per good tick", 0, 1000000, True),
-    "range_margin": Spec("angles beyond the plate's travel by more than this are invalid [rad]",
-                         1e-6, 10.0, True),
+    "range_margin": Spec(
+        "angles beyond the plate's travel by more than this are invalid [rad]", 1e-6, 10.0, True
+    ),
 }
 
 
 class ObserverNode(Node):
     """The NUIO on the contract topics."""
 
-    def __init__(self, *, context=None, lockstep: bool | None = None,
-                 rate_hz: float | None = None, parameter_overrides=None,
-                 name: str = "etv_observer"):
+    def __init__(
+        self,
+        *,
+        context=None,
+        lockstep: bool | None = None,
+        rate_hz: float | None = None,
+        parameter_overrides=None,
+        name: str = "etv_observer",
+    ):
         overrides = loop_overrides(lockstep, rate_hz) + list(parameter_overrides or [])
         super().__init__(name, context=context, parameter_overrides=overrides)
         lockstep, rate = declare_loop_params(self)
         self.period = 1.0 / rate
-        gains = gains_from_node(self)
-        self.declare_parameter("strategy", "nuio", ParameterDescriptor(
-            description=f"observer: {' | '.join(OBSERVER_STRATEGIES)}", read_only=True))
-        core = make_observer(self.get_parameter("strategy").value, gains,
-                             self.get_parameter("params").value)
-        self.residual = DataclassParams(self, ResidualConfig(), RESIDUAL_SPECS,
-                                        prefix="residual.").value
-        self.declare_parameter("command_timeout", 0.05, ParameterDescriptor(
-            description="realtime: a voltage command older than this is taken as 0 V, as the "
-                        "plant's watchdog applies it [s]", read_only=True))
+        gains = gains_from_node(self, loop_gains)
+        self.declare_parameter(
+            "strategy",
+            "nuio",
+            ParameterDescriptor(
+                description=f"observer: {' | '.join(OBSERVER_STRATEGIES)}", read_only=True
+            ),
+        )
+        core = make_observer(
+            self.get_parameter("strategy").value, gains, self.get_parameter("params").value
+        )
+        self.residual = DataclassParams(
+            self, ResidualConfig(), RESIDUAL_SPECS, prefix="residual."
+        ).value
+        self.declare_parameter(
+            "command_timeout",
+            0.05,
+            ParameterDescriptor(
+                description="realtime: a voltage command older than this is taken as 0 V, as the "
+                "plant's watchdog applies it [s]",
+                read_only=True,
+            ),
+        )
         self._command_timeout = self.get_parameter("command_timeout").value
         self._command_age = 0
         plate = gains.reduced_params()
-        self.observer = MonitoredObserver(core, self.residual,
-                                          (plate.theta_min, plate.theta_max), plate.v_supply)
-        qos = contract.topic_qos()
+        self.observer = MonitoredObserver(
+            core, self.residual, (plate.theta_min, plate.theta_max), plate.v_supply
+        )
+        qos = topic_qos()
         self._angle = self.create_publisher(Float64, contract.ESTIMATE_ANGLE, qos)
         self._velocity = self.create_publisher(Float64, contract.ESTIMATE_VELOCITY, qos)
         self.health = Health(self, "etv_observer")
-        self.loop = TickLoop(self, self._step, [Input(contract.ANGLE, lag=0),
-                                                Input(contract.VOLTAGE, lag=1)],
-                             self.period, lockstep)
+        self.loop = TickLoop(
+            self,
+            self._step,
+            [Input(contract.ANGLE, lag=0), Input(contract.VOLTAGE, lag=1)],
+            self.period,
+            lockstep,
+        )
         self.health.watch(self.loop)
 
     def _step(self, tick: int, inputs) -> None:
@@ -103,7 +112,7 @@ class ObserverNode(Node):
         u = inputs[contract.VOLTAGE]
         samples = 1
         if not loop.lockstep:
-            if loop.received[contract.ANGLE] == 0:      # no angle yet: no estimate (NaN)
+            if loop.received[contract.ANGLE] == 0:  # no angle yet: no estimate (NaN)
                 self._angle.publish(Float64(data=math.nan))
                 self._velocity.publish(Float64(data=math.nan))
                 self.health.maybe_publish(tick)
@@ -111,7 +120,7 @@ class ObserverNode(Node):
             samples = loop.fresh[contract.ANGLE]
             self._command_age = 0 if loop.fresh[contract.VOLTAGE] else self._command_age + 1
             if self._command_age * self.period > self._command_timeout:
-                u = 0.0                   # the plant's watchdog drives 0 V by now
+                u = 0.0  # the plant's watchdog drives 0 V by now
                 self.health.count("command_timeout_ticks")
         before = obs.rejected
         was_latched = obs.latched
@@ -132,11 +141,14 @@ class ObserverNode(Node):
         c["residual.max_abs"] = round(m.max_abs_residual, 6)
         if m.latched:
             if not was_latched:
-                self.health.set(ERROR, f"sensor fault confirmed at tick {tick}: debounce counter "
-                                       f"at {m.config.limit} ({m.bad_ticks} bad ticks: residual "
-                                       f"beyond {m.config.threshold:g} rad, {m.non_finite} "
-                                       f"non-finite, {m.out_of_range} out-of-range angles); "
-                                       "estimates withheld (NaN)")
+                self.health.set(
+                    ERROR,
+                    f"sensor fault confirmed at tick {tick}: debounce counter "
+                    f"at {m.config.limit} ({m.bad_ticks} bad ticks: residual "
+                    f"beyond {m.config.threshold:g} rad, {m.non_finite} "
+                    f"non-finite, {m.out_of_range} out-of-range angles); "
+                    "estimates withheld (NaN)",
+                )
                 self.get_logger().error(self.health.message)
                 self.health.publish()
         elif obs.rejected != before:
@@ -148,7 +160,19 @@ class ObserverNode(Node):
 
 def main(argv=None) -> int:
     """Run the observer node (``etv-observer --help``)."""
-    from ros_ws.entry import node_main
-    return node_main("etv-observer", __doc__,
-                     ["gains_file", "params", "strategy", *("residual." + k for k in RESIDUAL_SPECS),
-                      "lockstep", "rate_hz"], ObserverNode, argv)
+    from etv_ros.entry import node_main
+
+    return node_main(
+        "etv-observer",
+        __doc__,
+        [
+            "gains_file",
+            "params",
+            "strategy",
+            *("residual." + k for k in RESIDUAL_SPECS),
+            "lockstep",
+            "rate_hz",
+        ],
+        ObserverNode,
+        argv,
+    )

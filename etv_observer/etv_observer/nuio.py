@@ -8,17 +8,18 @@ angle and the *estimated* velocity. Theorem 3 assumes known premises, so with
 an estimated one the error is not guaranteed to be invariant to ``d``; the
 closed-loop tests measure how much this matters.
 """
+
 from __future__ import annotations
 
 import math
 
 import numpy as np
 
-from etv_observer.nuio_design import discretize
+from etv_design.nuio_design import discretize
 
 
 class NUIO:
-    """Discrete NUIO for the gains of a :class:`ros_ws.gains.Gains`-like object."""
+    """Discrete NUIO for the gains of a :class:`etv_design.synthesis.Gains`-like object."""
 
     def __init__(self, gains):
         self.gains = gains
@@ -64,7 +65,7 @@ class NUIO:
             return self.x_hat
         phi, gu, gy, gf = self._matrices(dt)
         h = self._membership.weights(np.array([self._y_prev - self._x10, self.x_hat[1]]))
-        rules = phi @ self.v + gu * u_prev + gy * self._y_prev + gf      # (r, n)
+        rules = phi @ self.v + gu * u_prev + gy * self._y_prev + gf  # (r, n)
         self.v = h @ rules
         self.x_hat = self.v - self._E * y
         self._y_prev = float(y)

@@ -31,6 +31,7 @@ stays in range. The offset's onset is one jump, which a single sensor cannot
 tell from a real knock on the plate (the paper's step perturbation); production
 bodies carry two sensors (TPS1/TPS2) for that.
 """
+
 from __future__ import annotations
 
 import math
@@ -38,7 +39,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from etv_plant.errors import ParameterError
+from etv_core.errors import ParameterError
 
 
 @dataclass(frozen=True)
@@ -46,26 +47,35 @@ class ResidualConfig:
     """Thresholds of the residual monitor."""
 
     enabled: bool = True
-    threshold: float = 0.005     # |r| above which a tick is bad [rad]
-    limit: int = 50              # counter value that latches the fault [ticks]
-    increment: int = 1           # counter step per bad tick
-    decrement: int = 1           # counter step per good tick
-    range_margin: float = 0.1    # accepted angles: [theta_min - margin, theta_max + margin] [rad]
+    threshold: float = 0.005  # |r| above which a tick is bad [rad]
+    limit: int = 50  # counter value that latches the fault [ticks]
+    increment: int = 1  # counter step per bad tick
+    decrement: int = 1  # counter step per good tick
+    range_margin: float = 0.1  # accepted angles: [theta_min - margin, theta_max + margin] [rad]
 
     def __post_init__(self):
         if not isinstance(self.enabled, bool):
             raise ParameterError(f"residual.enabled must be true or false, got {self.enabled!r}")
         for name in ("threshold", "range_margin"):
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
-                    or v <= 0.0:
+            if (
+                isinstance(v, bool)
+                or not isinstance(v, (int, float))
+                or not math.isfinite(v)
+                or v <= 0.0
+            ):
                 raise ParameterError(f"residual.{name} must be a finite number > 0, got {v!r}")
         for name in ("limit", "increment", "decrement"):
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < (1 if name != "decrement"
-                                                                     else 0):
-                raise ParameterError(f"residual.{name} must be an integer >= "
-                                     f"{1 if name != 'decrement' else 0}, got {v!r}")
+            if (
+                isinstance(v, bool)
+                or not isinstance(v, int)
+                or v < (1 if name != "decrement" else 0)
+            ):
+                raise ParameterError(
+                    f"residual.{name} must be an integer >= "
+                    f"{1 if name != 'decrement' else 0}, got {v!r}"
+                )
 
 
 def predicted_angle(x_hat, dt: float, samples: int = 1) -> float:
@@ -76,18 +86,21 @@ def predicted_angle(x_hat, dt: float, samples: int = 1) -> float:
 class ResidualMonitor:
     """Up/down debounce counter on the residual; ``latched`` once a sensor fault is confirmed."""
 
-    def __init__(self, config: ResidualConfig = ResidualConfig(),
-                 angle_range: tuple[float, float] = (-math.inf, math.inf)):
+    def __init__(
+        self,
+        config: ResidualConfig = ResidualConfig(),
+        angle_range: tuple[float, float] = (-math.inf, math.inf),
+    ):
         self.config = config
         lo, hi = angle_range
         self.angle_range = (lo - config.range_margin, hi + config.range_margin)
         self.counter = 0
         self.latched = False
         self.latched_tick: int | None = None
-        self.bad_ticks = 0        # every bad tick so far
-        self.out_of_range = 0     # angles outside the plate's travel
-        self.non_finite = 0       # NaN / inf angles (dropout)
-        self.missing = 0          # ticks without a new sample
+        self.bad_ticks = 0  # every bad tick so far
+        self.out_of_range = 0  # angles outside the plate's travel
+        self.non_finite = 0  # NaN / inf angles (dropout)
+        self.missing = 0  # ticks without a new sample
         self.max_abs_residual = 0.0
         self.residual = 0.0
         self._ticks = 0
@@ -101,7 +114,7 @@ class ResidualMonitor:
         self._ticks += 1
         if not self.config.enabled:
             return False
-        if y is None:                 # no new sample: scheduling, not the sensor; not judged
+        if y is None:  # no new sample: scheduling, not the sensor; not judged
             self.missing += 1
             return self.latched
         if not math.isfinite(y):
@@ -139,17 +152,21 @@ class MonitoredObserver:
       controller rejects them and falls back to its safe command.
     """
 
-    def __init__(self, core, config: ResidualConfig = ResidualConfig(),
-                 angle_range: tuple[float, float] = (-math.inf, math.inf),
-                 v_supply: float = math.inf):
+    def __init__(
+        self,
+        core,
+        config: ResidualConfig = ResidualConfig(),
+        angle_range: tuple[float, float] = (-math.inf, math.inf),
+        v_supply: float = math.inf,
+    ):
         self.core = core
         self.monitor = ResidualMonitor(config, angle_range)
         self.v_supply = float(v_supply)
         self.clamped = 0
         self.rejected = 0
-        self._last: tuple[float, float] | None = None   # last estimate from a valid angle
-        self._steady = True       # the previous tick had exactly one new sample
-        self.irregular = 0        # realtime ticks whose residual was not judged (timing)
+        self._last: tuple[float, float] | None = None  # last estimate from a valid angle
+        self._steady = True  # the previous tick had exactly one new sample
+        self.irregular = 0  # realtime ticks whose residual was not judged (timing)
         self.x_hat = core.x_hat
 
     @property
@@ -180,8 +197,11 @@ class MonitoredObserver:
         ok = self.monitor.in_range(y)
         if not ok or not math.isfinite(u_prev):
             self.rejected += 1
-        pred = (predicted_angle(self._last, dt)
-                if steady and self._last is not None and dt > 0.0 else None)
+        pred = (
+            predicted_angle(self._last, dt)
+            if steady and self._last is not None and dt > 0.0
+            else None
+        )
         self.monitor.update(y, pred)
         x = self.core.update(dt, y if ok else math.nan, u_prev)
         if ok and math.isfinite(u_prev):

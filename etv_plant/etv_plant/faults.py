@@ -27,6 +27,7 @@ The sensor faults act on the sample of tick ``k`` (time ``k dt``); the
 actuator loss acts on the step from tick ``k - 1`` to ``k`` when it is active
 at ``(k - 1) dt``, when the command was issued.
 """
+
 from __future__ import annotations
 
 import math
@@ -34,7 +35,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from .errors import ParameterError
+from etv_core.errors import ParameterError
 
 FAULT_NAMES = ("sensor_stuck", "sensor_offset", "noise_burst", "dropout", "actuator_loss")
 
@@ -45,15 +46,15 @@ class Faults:
 
     sensor_stuck_time: float = -1.0
     sensor_offset_time: float = -1.0
-    sensor_offset_value: float = 0.0       # rad
+    sensor_offset_value: float = 0.0  # rad
     noise_burst_time: float = -1.0
-    noise_burst_duration: float = 0.0      # s
-    noise_burst_std: float = 0.0           # rad
+    noise_burst_duration: float = 0.0  # s
+    noise_burst_std: float = 0.0  # rad
     dropout_time: float = -1.0
-    dropout_duration: float = 0.0          # s
+    dropout_duration: float = 0.0  # s
     actuator_loss_time: float = -1.0
-    actuator_loss_duration: float = 0.0    # s
-    seed: int = 3                          # noise-burst generator
+    actuator_loss_duration: float = 0.0  # s
+    seed: int = 3  # noise-burst generator
 
     def __post_init__(self):
         for f in fields(self):
@@ -65,19 +66,28 @@ class Faults:
             if isinstance(v, bool) or not isinstance(v, (int, float)) or math.isnan(v):
                 raise ParameterError(f"fault.{f.name} must be a number, got {v!r}")
             object.__setattr__(self, f.name, float(v))
-        for name in ("noise_burst_duration", "noise_burst_std", "dropout_duration",
-                     "actuator_loss_duration"):
+        for name in (
+            "noise_burst_duration",
+            "noise_burst_std",
+            "dropout_duration",
+            "actuator_loss_duration",
+        ):
             if getattr(self, name) < 0.0:
                 raise ParameterError(f"fault.{name} must be >= 0, got {getattr(self, name)!r}")
         if not math.isfinite(self.sensor_offset_value):
-            raise ParameterError("fault.sensor_offset_value must be finite, "
-                                 f"got {self.sensor_offset_value!r}")
+            raise ParameterError(
+                f"fault.sensor_offset_value must be finite, got {self.sensor_offset_value!r}"
+            )
         if not math.isfinite(self.noise_burst_std):
-            raise ParameterError(f"fault.noise_burst_std must be finite, got {self.noise_burst_std!r}")
+            raise ParameterError(
+                f"fault.noise_burst_std must be finite, got {self.noise_burst_std!r}"
+            )
         if self.noise_burst_time >= 0.0 and self.noise_burst_std == 0.0:
             raise ParameterError("fault.noise_burst_time is set but fault.noise_burst_std is 0")
         if self.sensor_offset_time >= 0.0 and self.sensor_offset_value == 0.0:
-            raise ParameterError("fault.sensor_offset_time is set but fault.sensor_offset_value is 0")
+            raise ParameterError(
+                "fault.sensor_offset_time is set but fault.sensor_offset_value is 0"
+            )
         for name in ("noise_burst", "dropout", "actuator_loss"):
             if getattr(self, name + "_time") >= 0.0 and getattr(self, name + "_duration") == 0.0:
                 raise ParameterError(f"fault.{name}_time is set but fault.{name}_duration is 0")
@@ -104,8 +114,8 @@ class FaultInjector:
         self.faults = faults
         self._rng = np.random.default_rng(faults.seed)
         self._stuck_value: float | None = None
-        self.active: frozenset[str] = frozenset()   # faults acting on the last sample/step
-        self.ticks = {name: 0 for name in FAULT_NAMES}   # ticks each fault has acted
+        self.active: frozenset[str] = frozenset()  # faults acting on the last sample/step
+        self.ticks = {name: 0 for name in FAULT_NAMES}  # ticks each fault has acted
 
     def actuator_lost(self, t_command: float) -> bool:
         f = self.faults

@@ -6,17 +6,19 @@ switch instant is found by bisection on the full plant model (inductance,
 back-EMF, friction, spring, preload). No controller limited to the supply can
 complete the move faster; settling-time figures are quoted against this.
 """
+
 from __future__ import annotations
 
 import math
 
-from .errors import ParameterError
-from .parameters import PhysicalParams
-from .plant import ThrottlePlant
+from etv_core.errors import ParameterError
+from etv_core.parameters import PhysicalParams
+from etv_plant.plant import ThrottlePlant
 
 
-def _arrival(params: PhysicalParams, theta_from: float, switch: float, sign: float,
-             dt: float, horizon: float) -> tuple[float, float]:
+def _arrival(
+    params: PhysicalParams, theta_from: float, switch: float, sign: float, dt: float, horizon: float
+) -> tuple[float, float]:
     """(angle, time) at which the plate first comes to rest after switching at ``switch``."""
     plant = ThrottlePlant(params, theta_init=theta_from, max_substep=dt)
     t = 0.0
@@ -29,8 +31,13 @@ def _arrival(params: PhysicalParams, theta_from: float, switch: float, sign: flo
     return plant.theta, t
 
 
-def min_move_time(params: PhysicalParams, theta_from: float, theta_to: float,
-                  dt: float = 1e-5, horizon: float = 1.0) -> float:
+def min_move_time(
+    params: PhysicalParams,
+    theta_from: float,
+    theta_to: float,
+    dt: float = 1e-5,
+    horizon: float = 1.0,
+) -> float:
     """Minimum time [s] to move the plate between two angles at rest, within the stops."""
     for name, v in (("theta_from", theta_from), ("theta_to", theta_to)):
         if not (math.isfinite(v) and params.theta_min < v < params.theta_max):

@@ -8,9 +8,13 @@ the plate to limp-home. A command beyond the supply is clamped by the bridge
 and counted. Faults (``fault.*``, :mod:`etv_plant.faults`: stuck sensor,
 offset, noise burst, dropout as NaN angles, actuator loss) are injected at
 their times and counted on ``/diagnostics`` (``injected.*``). Physical,
-disturbance, sensor and fault values are read-only parameters (set them with ``--ros-args --params-file etv_plant/params/dv-e5.yaml``
-or ``-p NAME:=VALUE``).
+disturbance, sensor and fault values are read-only parameters: set them with
+``-p NAME:=VALUE`` or ``--params-file FILE`` (a ROS params file,
+``/**: {ros__parameters: {Kt: 0.0231}}``). The parameter sets themselves (``dv-e5``,
+``paper-table1``) ship in ``etv_core/params/`` (``share/etv_core/params/`` in a colcon
+install).
 """
+
 from __future__ import annotations
 
 import math
@@ -19,14 +23,14 @@ from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParam
 from rclpy.node import Node
 from std_msgs.msg import Float64
 
-from ros_ws import contract
-from ros_ws.diagnostics import ERROR, OK, WARN, Health
-from ros_ws.loop import Input, TickLoop, declare_loop_params, loop_overrides
-from ros_ws.node_params import DataclassParams, Spec
-
-from .faults import FaultInjector, Faults
-from .parameters import PhysicalParams
-from .plant import Disturbances, Sensor, ThrottlePlant
+from etv_core import contract
+from etv_core.parameters import PhysicalParams
+from etv_plant.faults import FaultInjector, Faults
+from etv_plant.plant import Disturbances, Sensor, ThrottlePlant
+from etv_ros.diagnostics import ERROR, OK, WARN, Health
+from etv_ros.loop import Input, TickLoop, declare_loop_params, loop_overrides
+from etv_ros.node_params import DataclassParams, Spec
+from etv_ros.qos import topic_qos
 
 PHYSICAL_SPECS = {
     "J": Spec("plate-side inertia [kg m^2]", 1e-6, 1.0, True),
@@ -49,8 +53,9 @@ DISTURBANCE_SPECS = {
     "d_direction": Spec("direction D of d(t) in (angle, velocity) coordinates", read_only=True),
     "seed": Spec("seed of d(t)", read_only=True),
     "step_time": Spec("time of the step perturbation [s]", 0.0, 1e6, True),
-    "step_amplitude": Spec("plate displacement of the step perturbation [rad], 0 = off",
-                           -3.2, 3.2, True),
+    "step_amplitude": Spec(
+        "plate displacement of the step perturbation [rad], 0 = off", -3.2, 3.2, True
+    ),
     "load_torque": Spec("airflow torque on the plate, positive opening [N m]", -100.0, 100.0, True),
     "load_time": Spec("time the load torque starts [s]", 0.0, 1e6, True),
 }
@@ -61,19 +66,21 @@ SENSOR_SPECS = {
 }
 
 FAULT_SPECS = {
-    "sensor_stuck_time": Spec("angle sensor stuck from this time on [s], < 0 = off",
-                              read_only=True),
-    "sensor_offset_time": Spec("angle sensor offset from this time on [s], < 0 = off",
-                               read_only=True),
+    "sensor_stuck_time": Spec(
+        "angle sensor stuck from this time on [s], < 0 = off", read_only=True
+    ),
+    "sensor_offset_time": Spec(
+        "angle sensor offset from this time on [s], < 0 = off", read_only=True
+    ),
     "sensor_offset_value": Spec("angle sensor offset [rad]", read_only=True),
     "noise_burst_time": Spec("start of an angle noise burst [s], < 0 = off", read_only=True),
     "noise_burst_duration": Spec("noise burst duration [s]", read_only=True),
     "noise_burst_std": Spec("noise burst std [rad]", read_only=True),
-    "dropout_time": Spec("start of a sensor dropout (NaN angles) [s], < 0 = off",
-                         read_only=True),
+    "dropout_time": Spec("start of a sensor dropout (NaN angles) [s], < 0 = off", read_only=True),
     "dropout_duration": Spec("dropout duration [s]", read_only=True),
-    "actuator_loss_time": Spec("start of an actuator loss (0 V applied) [s], < 0 = off",
-                               read_only=True),
+    "actuator_loss_time": Spec(
+        "start of an actuator loss (0 V applied) [s], < 0 = off", read_only=True
+    ),
     "actuator_loss_duration": Spec("actuator loss duration [s]", read_only=True),
     "seed": Spec("seed of the noise burst", read_only=True),
 }
@@ -82,46 +89,80 @@ FAULT_SPECS = {
 class PlantNode(Node):
     """The simulated throttle body on the contract topics."""
 
-    def __init__(self, params: PhysicalParams | None = None,
-                 disturbances: Disturbances | None = None, sensor: Sensor | None = None,
-                 faults: Faults | None = None, *, context=None, lockstep: bool | None = None, rate_hz: float | None = None,
-                 theta_init: float | None = None, watchdog_timeout: float = 0.05,
-                 parameter_overrides=None, name: str = "etv_plant"):
+    def __init__(
+        self,
+        params: PhysicalParams | None = None,
+        disturbances: Disturbances | None = None,
+        sensor: Sensor | None = None,
+        faults: Faults | None = None,
+        *,
+        context=None,
+        lockstep: bool | None = None,
+        rate_hz: float | None = None,
+        theta_init: float | None = None,
+        watchdog_timeout: float = 0.05,
+        parameter_overrides=None,
+        name: str = "etv_plant",
+    ):
         overrides = loop_overrides(lockstep, rate_hz) + list(parameter_overrides or [])
-        super().__init__(name, context=context, parameter_overrides=overrides,
-                         automatically_declare_parameters_from_overrides=False)
+        super().__init__(
+            name,
+            context=context,
+            parameter_overrides=overrides,
+            automatically_declare_parameters_from_overrides=False,
+        )
         lockstep, rate = declare_loop_params(self)
         self.physical = DataclassParams(self, params or PhysicalParams(), PHYSICAL_SPECS).value
-        self.disturbances = DataclassParams(self, disturbances or Disturbances(),
-                                            DISTURBANCE_SPECS, prefix="disturbance.").value
-        self.sensor = DataclassParams(self, sensor or Sensor(), SENSOR_SPECS,
-                                      prefix="sensor.").value
-        self.faults = DataclassParams(self, faults or Faults(), FAULT_SPECS,
-                                      prefix="fault.").value
+        self.disturbances = DataclassParams(
+            self, disturbances or Disturbances(), DISTURBANCE_SPECS, prefix="disturbance."
+        ).value
+        self.sensor = DataclassParams(
+            self, sensor or Sensor(), SENSOR_SPECS, prefix="sensor."
+        ).value
+        self.faults = DataclassParams(self, faults or Faults(), FAULT_SPECS, prefix="fault.").value
         self.injector = FaultInjector(self.faults)
-        self.declare_parameter("watchdog_timeout", float(watchdog_timeout), ParameterDescriptor(
-            description="without a voltage command for this long the plant applies 0 V [s]",
-            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=10.0, step=0.0)]))
+        self.declare_parameter(
+            "watchdog_timeout",
+            float(watchdog_timeout),
+            ParameterDescriptor(
+                description="without a voltage command for this long the plant applies 0 V [s]",
+                floating_point_range=[FloatingPointRange(from_value=0.0, to_value=10.0, step=0.0)],
+            ),
+        )
         self._watchdog_timeout = self.get_parameter("watchdog_timeout").value
         self.add_on_set_parameters_callback(self._on_watchdog_set)
         theta = self.physical.theta0 if theta_init is None else float(theta_init)
         self.declare_parameter("theta_init", theta)
-        self.plant = ThrottlePlant(self.physical, self.disturbances, self.sensor,
-                                   theta_init=self.get_parameter("theta_init").value)
+        self.plant = ThrottlePlant(
+            self.physical,
+            self.disturbances,
+            self.sensor,
+            theta_init=self.get_parameter("theta_init").value,
+        )
         self.period = 1.0 / rate
-        qos = contract.topic_qos()
+        qos = topic_qos()
         topics = (contract.ANGLE,) + contract.TRUTH_TOPICS
         self._pubs = [self.create_publisher(Float64, t, qos) for t in topics]
         self.health = Health(self, "etv_plant")
         self._command = 0.0
         self._silent_ticks = 0
-        self.declare_parameter("wait_for_command", True, ParameterDescriptor(
-            description="lockstep only: each tick waits for the controller's command of the "
-                        "previous tick (false: run without a controller)", read_only=True))
+        self.declare_parameter(
+            "wait_for_command",
+            True,
+            ParameterDescriptor(
+                description="lockstep only: each tick waits for the controller's command of the "
+                "previous tick (false: run without a controller)",
+                read_only=True,
+            ),
+        )
         required = self.get_parameter("wait_for_command").value
-        self.loop = TickLoop(self, self._step,
-                             [Input(contract.VOLTAGE, lag=1, required=required)],
-                             self.period, lockstep)
+        self.loop = TickLoop(
+            self,
+            self._step,
+            [Input(contract.VOLTAGE, lag=1, required=required)],
+            self.period,
+            lockstep,
+        )
         self.health.watch(self.loop)
 
     def _on_watchdog_set(self, params) -> SetParametersResult:
@@ -132,15 +173,15 @@ class PlantNode(Node):
         return SetParametersResult(successful=True)
 
     def _step(self, tick: int, inputs) -> None:
-        if self.loop.fresh[contract.VOLTAGE]:     # new since the last tick (lockstep: by index)
+        if self.loop.fresh[contract.VOLTAGE]:  # new since the last tick (lockstep: by index)
             self._silent_ticks = 0
             u = inputs[contract.VOLTAGE]
             if u is None:
-                pass                      # lockstep without a controller: nothing to apply
+                pass  # lockstep without a controller: nothing to apply
             elif math.isfinite(u):
                 self._command = u
                 if abs(u) > self.physical.v_supply:
-                    self.health.count("clamped_commands")   # the bridge saturates it
+                    self.health.count("clamped_commands")  # the bridge saturates it
             else:
                 self.health.count("rejected_commands")
         else:
@@ -159,8 +200,9 @@ class PlantNode(Node):
             for name, n in self.injector.ticks.items():
                 if n:
                     self.health.counters["injected." + name] = n
-        for pub, value in zip(self._pubs, (y, out.theta, out.omega,
-                                           out.current, out.voltage_applied, out.disturbance)):
+        for pub, value in zip(
+            self._pubs, (y, out.theta, out.omega, out.current, out.voltage_applied, out.disturbance)
+        ):
             pub.publish(Float64(data=value))
         if watchdog:
             self.health.set(ERROR, "watchdog: no voltage command, driving 0 V")
@@ -173,9 +215,16 @@ class PlantNode(Node):
 
 def main(argv=None) -> int:
     """Run the plant node (``etv-plant --help`` for options)."""
-    from ros_ws.entry import node_main
-    return node_main("etv-plant", __doc__,
-                     list(PHYSICAL_SPECS) + ["disturbance." + k for k in DISTURBANCE_SPECS]
-                     + ["sensor." + k for k in SENSOR_SPECS] + ["fault." + k for k in FAULT_SPECS]
-                     + ["watchdog_timeout", "theta_init", "wait_for_command", "lockstep",
-                        "rate_hz"], PlantNode, argv)
+    from etv_ros.entry import node_main
+
+    return node_main(
+        "etv-plant",
+        __doc__,
+        list(PHYSICAL_SPECS)
+        + ["disturbance." + k for k in DISTURBANCE_SPECS]
+        + ["sensor." + k for k in SENSOR_SPECS]
+        + ["fault." + k for k in FAULT_SPECS]
+        + ["watchdog_timeout", "theta_init", "wait_for_command", "lockstep", "rate_hz"],
+        PlantNode,
+        argv,
+    )

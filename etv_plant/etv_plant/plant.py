@@ -21,6 +21,7 @@ a slow plate is captured there (the limp-home detent) while
 zeroed, no penetration) and stays while the net torque presses it there.
 While stuck only the current evolves, again exactly.
 """
+
 from __future__ import annotations
 
 import math
@@ -30,8 +31,8 @@ from typing import NamedTuple
 import numpy as np
 from scipy.linalg import expm
 
-from .errors import ParameterError
-from .parameters import PhysicalParams
+from etv_core.errors import ParameterError
+from etv_core.parameters import PhysicalParams
 
 BREAKAWAY_SPLIT = 32
 """A sub-step in which the plate breaks away is finished in pieces of h / 32 (the
@@ -77,7 +78,9 @@ class Disturbances:
         except (TypeError, ValueError):
             direction = ()
         if len(direction) != 2 or not all(math.isfinite(v) for v in direction):
-            raise ParameterError(f"d_direction must be two finite numbers, got {self.d_direction!r}")
+            raise ParameterError(
+                f"d_direction must be two finite numbers, got {self.d_direction!r}"
+            )
         object.__setattr__(self, "d_direction", direction)
 
 
@@ -85,8 +88,8 @@ class Disturbances:
 class Sensor:
     """Angle sensor: additive white Gaussian noise, then quantisation."""
 
-    noise_std: float = 0.0     # rad
-    resolution: float = 0.0    # rad per count, 0 = ideal
+    noise_std: float = 0.0  # rad
+    resolution: float = 0.0  # rad per count, 0 = ideal
     seed: int = 1
 
     def __post_init__(self):
@@ -110,9 +113,14 @@ class PlantOutput(NamedTuple):
 class ThrottlePlant:
     """Fixed-step simulator of one throttle body; ``step(dt, voltage)`` then ``sample()``."""
 
-    def __init__(self, params: PhysicalParams, disturbances: Disturbances = Disturbances(),
-                 sensor: Sensor = Sensor(), theta_init: float | None = None,
-                 max_substep: float = 5e-5):
+    def __init__(
+        self,
+        params: PhysicalParams,
+        disturbances: Disturbances = Disturbances(),
+        sensor: Sensor = Sensor(),
+        theta_init: float | None = None,
+        max_substep: float = 5e-5,
+    ):
         if not (math.isfinite(max_substep) and max_substep > 0.0):
             raise ParameterError(f"max_substep must be > 0, got {max_substep!r}")
         self.p = params
@@ -122,7 +130,8 @@ class ThrottlePlant:
         theta = params.theta0 if theta_init is None else float(theta_init)
         if not (math.isfinite(theta) and params.theta_min <= theta <= params.theta_max):
             raise ParameterError(
-                f"theta_init ({theta_init!r}) must lie within [theta_min, theta_max]")
+                f"theta_init ({theta_init!r}) must lie within [theta_min, theta_max]"
+            )
         self.t = 0.0
         self.theta = theta
         self.omega = 0.0
@@ -155,8 +164,9 @@ class ThrottlePlant:
         p = self.p
         u = min(max(float(voltage), -p.v_supply), p.v_supply)
         self.voltage_applied = u
-        self.disturbance = (float(self._d_rng.normal(0.0, self.dist.d_std))
-                            if self.dist.d_std > 0.0 else 0.0)
+        self.disturbance = (
+            float(self._d_rng.normal(0.0, self.dist.d_std)) if self.dist.d_std > 0.0 else 0.0
+        )
         if not self._step_done and self.t + dt > self.dist.step_time:
             self._step_done = True
             self.theta = min(max(self.theta + self.dist.step_amplitude, p.theta_min), p.theta_max)
@@ -179,8 +189,9 @@ class ThrottlePlant:
             y += float(self._sensor_rng.normal(0.0, self.sensor.noise_std))
         if self.sensor.resolution > 0.0:
             y = round(y / self.sensor.resolution) * self.sensor.resolution
-        return PlantOutput(y, self.theta, self.omega, self.current, self.voltage_applied,
-                           self.disturbance)
+        return PlantOutput(
+            y, self.theta, self.omega, self.current, self.voltage_applied, self.disturbance
+        )
 
     # -- dynamics -------------------------------------------------------------
     def _zoh(self, h: float):
@@ -188,9 +199,13 @@ class ThrottlePlant:
         cached = self._zoh_cache.get(h)
         if cached is None:
             p = self.p
-            a = np.array([[0.0, 1.0, 0.0],
-                          [-p.m1 / p.J, -p.B / p.J, p.Kt / p.J],
-                          [0.0, -p.Kv / p.L, -p.R / p.L]])
+            a = np.array(
+                [
+                    [0.0, 1.0, 0.0],
+                    [-p.m1 / p.J, -p.B / p.J, p.Kt / p.J],
+                    [0.0, -p.Kv / p.L, -p.R / p.L],
+                ]
+            )
             m = np.zeros((6, 6))
             m[:3, :3] = a
             m[:3, 3:] = np.eye(3)
@@ -214,8 +229,11 @@ class ThrottlePlant:
     def _offset(self, tau_load: float) -> float:
         """Torque on a resting plate except motor, preload and friction [N m]."""
         p = self.p
-        return (tau_load + p.J * self.dist.d_direction[1] * self.disturbance
-                - p.m1 * (self.theta - p.theta0))
+        return (
+            tau_load
+            + p.J * self.dist.d_direction[1] * self.disturbance
+            - p.m1 * (self.theta - p.theta0)
+        )
 
     def _try_breakaway(self, tau_load: float) -> bool:
         """Stick (False) or leave rest in the direction of the net torque (True)."""
@@ -245,8 +263,11 @@ class ThrottlePlant:
         offset = self._offset(tau_load)
         i_lim = (hi - offset) / p.Kt if i_inf > self.current else (lo - offset) / p.Kt
         s = h
-        if (math.isfinite(i_lim) and i_inf != i_lim
-                and (i_inf - i_lim) * (i_lim - self.current) >= 0.0):
+        if (
+            math.isfinite(i_lim)
+            and i_inf != i_lim
+            and (i_inf - i_lim) * (i_lim - self.current) >= 0.0
+        ):
             s = min(h, p.L / p.R * math.log((self.current - i_inf) / (i_lim - i_inf)))
         self.current = i_inf + (self.current - i_inf) * math.exp(-p.R * s / p.L)
         d1 = self.dist.d_direction[0] * self.disturbance
@@ -278,8 +299,9 @@ class ThrottlePlant:
         s_th = math.copysign(1.0, dth) if dth != 0.0 else s_w
         d = self.disturbance
         c0 = self.dist.d_direction[0] * d
-        c1 = (p.m1 * p.theta0 - p.D * s_th - p.Fs * s_w + tau_load) / p.J \
-            + self.dist.d_direction[1] * d
+        c1 = (p.m1 * p.theta0 - p.D * s_th - p.Fs * s_w + tau_load) / p.J + self.dist.d_direction[
+            1
+        ] * d
         c2 = u / p.L
         (f0, f1, f2), (g0, g1, g2) = self._zoh(h)
         z0, z1, z2 = self.theta, self.omega, self.current
@@ -292,15 +314,17 @@ class ThrottlePlant:
             self._try_breakaway(tau_load)
             return
         new_dth = self.theta - p.theta0
-        if (new_dth * s_th < 0.0 and abs(self.omega) < CAPTURE_VELOCITY
-                and abs(p.Kt * self.current + self._offset(tau_load) + p.m1 * new_dth)
-                <= p.D + p.Fs):
-            self.theta = p.theta0          # captured by the limp-home detent
+        if (
+            new_dth * s_th < 0.0
+            and abs(self.omega) < CAPTURE_VELOCITY
+            and abs(p.Kt * self.current + self._offset(tau_load) + p.m1 * new_dth) <= p.D + p.Fs
+        ):
+            self.theta = p.theta0  # captured by the limp-home detent
             self.omega = 0.0
             self.stuck = True
             self._try_breakaway(tau_load)
             return
-        if self.omega * s_w <= 0.0:        # velocity reached zero: stick or reverse
+        if self.omega * s_w <= 0.0:  # velocity reached zero: stick or reverse
             lo, hi = self._band()
             if lo <= p.Kt * self.current + self._offset(tau_load) <= hi:
                 self.omega = 0.0

@@ -2,9 +2,10 @@
 
 A thin wrapper of :class:`etv_reference.profiles.Reference`: parameters are the
 fields of :class:`ReferenceConfig` (plus ``rate_hz`` and ``lockstep``), the loop
-is :class:`ros_ws.loop.TickLoop`, and every clamped request is counted on
+is :class:`etv_ros.loop.TickLoop`, and every clamped request is counted on
 ``/diagnostics`` (counter ``clamped``, level WARN once it happened).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -16,14 +17,14 @@ from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from std_msgs.msg import Float64
 
-from etv_plant.errors import ParameterError
-from ros_ws import contract
-from ros_ws.diagnostics import WARN, Health
-from ros_ws.entry import run_node
-from ros_ws.loop import TickLoop, declare_loop_params, loop_overrides
-from ros_ws.node_params import DataclassParams, Spec
-
-from .profiles import KINDS, Reference, ReferenceConfig
+from etv_core import contract
+from etv_core.errors import ParameterError
+from etv_reference.profiles import KINDS, Reference, ReferenceConfig
+from etv_ros.diagnostics import WARN, Health
+from etv_ros.entry import run_node
+from etv_ros.loop import TickLoop, declare_loop_params, loop_overrides
+from etv_ros.node_params import DataclassParams, Spec
+from etv_ros.qos import topic_qos
 
 NODE_NAME = "etv_reference"
 _ANGLE = (-math.pi, math.pi)
@@ -37,8 +38,9 @@ SPECS = {
     "phase": Spec("pwm and sine phase advance [rad]", -2.0 * math.pi, 2.0 * math.pi),
     "start_time": Spec("step and ramp start time [s]", 0.0, 1.0e6),
     "rate": Spec("ramp slope magnitude [rad/s]", 0.0, 100.0),
-    "csv_path": Spec("csv profile file: lines time,angle [s, rad], optional header",
-                     read_only=True),
+    "csv_path": Spec(
+        "csv profile file: lines time,angle [s, rad], optional header", read_only=True
+    ),
     "angle_min": Spec("lower clamp of every output [rad]", *_ANGLE),
     "angle_max": Spec("upper clamp of every output [rad]", *_ANGLE),
 }
@@ -47,26 +49,34 @@ SPECS = {
 class ReferenceNode(Node):
     """Publishes the clamped reference on ``contract.REFERENCE`` each tick."""
 
-    def __init__(self, config: ReferenceConfig | None = None, *, context=None,
-                 lockstep: bool | None = None, rate_hz: float | None = None,
-                 parameter_overrides=None):
+    def __init__(
+        self,
+        config: ReferenceConfig | None = None,
+        *,
+        context=None,
+        lockstep: bool | None = None,
+        rate_hz: float | None = None,
+        parameter_overrides=None,
+    ):
         overrides = loop_overrides(lockstep, rate_hz) + list(parameter_overrides or [])
         super().__init__(NODE_NAME, context=context, parameter_overrides=overrides)
         try:
             lockstep, rate_hz = declare_loop_params(self)
-            self._params = DataclassParams(self, config or ReferenceConfig(), SPECS,
-                                           on_change=self._on_config)
+            self._params = DataclassParams(
+                self, config or ReferenceConfig(), SPECS, on_change=self._on_config
+            )
         except ParameterException as exc:
             raise ParameterError(str(exc)) from exc
         self._reference = Reference(self._params.value)
-        self._pub = self.create_publisher(Float64, contract.REFERENCE, contract.topic_qos())
+        self._pub = self.create_publisher(Float64, contract.REFERENCE, topic_qos())
         self._health = Health(self, hardware_id=NODE_NAME, rate_ticks=round(rate_hz))
         self._health.count("clamped", 0)
         self._loop = TickLoop(self, self._step, [], 1.0 / rate_hz, lockstep)
         c = self._params.value
         self.get_logger().info(
             f"reference {c.kind} at {rate_hz:g} Hz ({'lockstep' if lockstep else 'realtime'}),"
-            f" clamped to [{c.angle_min:g}, {c.angle_max:g}] rad")
+            f" clamped to [{c.angle_min:g}, {c.angle_max:g}] rad"
+        )
 
     @property
     def config(self) -> ReferenceConfig:
@@ -82,8 +92,9 @@ class ReferenceNode(Node):
             self._health.count("clamped")
             if self._health.level != WARN:
                 c = self.config
-                self._health.set(WARN, f"requests outside [{c.angle_min:g}, {c.angle_max:g}]"
-                                       " rad were clamped")
+                self._health.set(
+                    WARN, f"requests outside [{c.angle_min:g}, {c.angle_max:g}] rad were clamped"
+                )
                 self._health.publish()
                 return
         self._health.maybe_publish(tick)
@@ -91,28 +102,38 @@ class ReferenceNode(Node):
 
 def _help_text() -> str:
     defaults = dataclasses.asdict(ReferenceConfig())
-    lines = [f"  {'rate_hz':11} loop rate [Hz] (default {contract.LOOP_RATE_HZ:g})",
-             f"  {'lockstep':11} tick on /clock (simulated time) instead of a wall timer"
-             " (default False)"]
-    lines += [f"  {name:11} {spec.description} (default {defaults[name]!r})"
-              for name, spec in SPECS.items()]
+    lines = [
+        f"  {'rate_hz':11} loop rate [Hz] (default {contract.LOOP_RATE_HZ:g})",
+        f"  {'lockstep':11} tick on /clock (simulated time) instead of a wall timer"
+        " (default False)",
+    ]
+    lines += [
+        f"  {name:11} {spec.description} (default {defaults[name]!r})"
+        for name, spec in SPECS.items()
+    ]
     return "\n".join(
-        ["parameters (set with --ros-args -p NAME:=VALUE or --params-file FILE):"] + lines
-        + ["", "example: etv-reference --ros-args -p kind:=sine -p frequency:=0.5"])
+        ["parameters (set with --ros-args -p NAME:=VALUE or --params-file FILE):"]
+        + lines
+        + ["", "example: etv-reference --ros-args -p kind:=sine -p frequency:=0.5"]
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``etv-reference``."""
     from rclpy.utilities import remove_ros_args
+
     argv = sys.argv if argv is None else argv
     parser = argparse.ArgumentParser(
-        prog="etv-reference", formatter_class=argparse.RawDescriptionHelpFormatter,
-        description="Publish the throttle reference y_d on " + contract.REFERENCE
-                    + ", clamped to [angle_min, angle_max]; clamped requests are counted on "
-                    + contract.DIAGNOSTICS + ".",
-        epilog=_help_text())
-    parser.add_argument("--lockstep", action="store_true",
-                        help="same as -p lockstep:=true")
+        prog="etv-reference",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Publish the throttle reference y_d on "
+        + contract.REFERENCE
+        + ", clamped to [angle_min, angle_max]; clamped requests are counted on "
+        + contract.DIAGNOSTICS
+        + ".",
+        epilog=_help_text(),
+    )
+    parser.add_argument("--lockstep", action="store_true", help="same as -p lockstep:=true")
     opts = parser.parse_args(remove_ros_args(argv)[1:])
     return run_node(lambda _args: ReferenceNode(lockstep=True if opts.lockstep else None), argv)
 

@@ -6,6 +6,7 @@ PWM between 0 and pi/2 rad at 0.2 Hz, starting high at t = 0. Every output is
 clamped to ``[angle_min, angle_max]`` and :meth:`Reference.value` says whether it
 was, so a request outside the plate's range is never passed on.
 """
+
 from __future__ import annotations
 
 import csv
@@ -15,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from etv_plant.errors import ParameterError
+from etv_core.errors import ParameterError
 
 KINDS = ("pwm", "step", "ramp", "sine", "csv")
 
@@ -28,16 +29,16 @@ up to floating-point rounding (``k * period``) falls on the edge's later side.""
 class ReferenceConfig:
     """What reference to generate. Angles in rad, times in s, frequency in Hz."""
 
-    kind: str = "pwm"              # one of KINDS
+    kind: str = "pwm"  # one of KINDS
     amplitude: float = math.pi / 2  # high level - low level (pwm, sine, step, ramp) [rad]
-    offset: float = 0.0            # low level, the value at t = 0 for sine, step, ramp [rad]
-    frequency: float = 0.2         # pwm and sine frequency [Hz]
-    duty: float = 0.5              # pwm fraction of the period spent high [-]
-    phase: float = 0.0             # pwm and sine phase advance [rad]
-    start_time: float = 1.0        # step and ramp start [s]
-    rate: float = 0.5              # ramp slope magnitude [rad/s]
-    csv_path: str = ""             # csv profile file (kind 'csv')
-    angle_min: float = 0.0         # lower clamp [rad]
+    offset: float = 0.0  # low level, the value at t = 0 for sine, step, ramp [rad]
+    frequency: float = 0.2  # pwm and sine frequency [Hz]
+    duty: float = 0.5  # pwm fraction of the period spent high [-]
+    phase: float = 0.0  # pwm and sine phase advance [rad]
+    start_time: float = 1.0  # step and ramp start [s]
+    rate: float = 0.5  # ramp slope magnitude [rad/s]
+    csv_path: str = ""  # csv profile file (kind 'csv')
+    angle_min: float = 0.0  # lower clamp [rad]
     angle_max: float = math.pi / 2  # upper clamp [rad]
 
     def __post_init__(self):
@@ -60,7 +61,8 @@ class ReferenceConfig:
             raise ParameterError(f"rate must be > 0, got {self.rate!r}")
         if not self.angle_min < self.angle_max:
             raise ParameterError(
-                f"angle_min ({self.angle_min}) must be < angle_max ({self.angle_max})")
+                f"angle_min ({self.angle_min}) must be < angle_max ({self.angle_max})"
+            )
         if self.kind == "csv" and not self.csv_path:
             raise ParameterError("csv_path must name a file when kind is 'csv'")
 
@@ -104,21 +106,27 @@ def load_profile(path: str | Path) -> Profile:
         if is_header:
             continue
         if len(cells) != 2:
-            raise ParameterError(f"csv profile {path}, line {lineno}: expected 2 columns "
-                                 f"(time, angle), got {len(cells)}")
+            raise ParameterError(
+                f"csv profile {path}, line {lineno}: expected 2 columns "
+                f"(time, angle), got {len(cells)}"
+            )
         if not all(cells):
-            raise ParameterError(f"csv profile {path}, line {lineno}: missing value "
-                                 f"(truncated line?)")
+            raise ParameterError(
+                f"csv profile {path}, line {lineno}: missing value (truncated line?)"
+            )
         try:
             t, a = float(cells[0]), float(cells[1])
         except ValueError:
-            raise ParameterError(f"csv profile {path}, line {lineno}: non-numeric value in "
-                                 f"{','.join(cells)!r}") from None
+            raise ParameterError(
+                f"csv profile {path}, line {lineno}: non-numeric value in {','.join(cells)!r}"
+            ) from None
         if not (math.isfinite(t) and math.isfinite(a)):
             raise ParameterError(f"csv profile {path}, line {lineno}: non-finite value")
         if rows and not t > rows[-1][0]:
-            raise ParameterError(f"csv profile {path}, line {lineno}: time {t} does not "
-                                 f"increase (previous {rows[-1][0]})")
+            raise ParameterError(
+                f"csv profile {path}, line {lineno}: time {t} does not "
+                f"increase (previous {rows[-1][0]})"
+            )
         rows.append((t, a))
     if not rows:
         raise ParameterError(f"csv profile {path}: no data rows")
@@ -143,8 +151,7 @@ class Reference:
 
     def __init__(self, config: ReferenceConfig, profile: Profile | None = None):
         self.config = config
-        self.profile = (profile or load_profile(config.csv_path)) if config.kind == "csv" \
-            else None
+        self.profile = (profile or load_profile(config.csv_path)) if config.kind == "csv" else None
 
     def value(self, t: float) -> tuple[float, bool]:
         """``(angle, clamped)`` at time ``t >= 0``; ``clamped`` when the request was outside."""

@@ -1,0 +1,67 @@
+"""The PDC controller core: feed-forward holds the plate, feedback, saturation, integrator."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from etv_controller.pdc import ControllerConfig, PDCController
+from etv_core.errors import ParameterError
+from etv_core.parameters import PhysicalParams
+from etv_design.synthesis import loop_gains
+
+P = PhysicalParams()
+
+
+@pytest.fixture(scope="module")
+def gains():
+    return loop_gains("dv-e5")
+
+
+@pytest.mark.parametrize("ref", [0.05, 0.6, 1.4])
+def test_feed_forward_at_rest_is_the_spring_hold_voltage(gains, ref):
+    ctrl = PDCController(gains, ControllerConfig(ki=0.0))
+    u = ctrl.update(1e-3, (ref, 0.0), ref)
+    spring = P.m1 * (ref - P.theta0) + math.copysign(P.D, ref - P.theta0)
+    assert u == pytest.approx(P.R / P.Kt * spring, rel=1e-9)  # crisp x2 = 0: friction halves cancel
+
+
+def test_feedback_is_minus_k_times_the_error(gains):
+    ctrl = PDCController(gains, ControllerConfig(ki=0.0))
+    ref, e = 0.8, np.array([0.004, -0.3])
+    u0 = ctrl.update(1e-3, (ref, -0.3), ref)  # same premises, zero angle error
+    u1 = ctrl.update(1e-3, (ref + e[0], e[1]), ref)
+    k = gains.K[0, 0]
+    assert u1 - u0 == pytest.approx(-k[0] * e[0], rel=1e-6)
+
+
+def test_saturation_and_anti_windup(gains):
+    ctrl = PDCController(gains, ControllerConfig(ki=5000.0, integral_zone=0.05))
+    assert ctrl.update(1e-3, (0.1, 0.0), 1.5) == 12.0
+    assert ctrl.update(1e-3, (1.5, 0.0), 0.1) == -12.0
+    assert ctrl.z == 0.0  # outside the zone: no integration
+    for _ in range(100):
+        ctrl.update(1e-3, (0.59, 0.0), 0.6)  # small constant error inside the zone
+    assert ctrl.z == pytest.approx(5000.0 * 0.01 * 1e-3 * 100, rel=1e-6)
+
+
+def test_papers_law_20(gains):
+    ctrl = PDCController(gains, ControllerConfig(strategy="paper"))
+    x, yd = (0.3, 0.2), 1.0
+    expected = -(gains.K[0, 0] @ np.array(x) + yd)
+    assert ctrl.update(1e-3, x, yd) == pytest.approx(max(-12, min(12, expected)))
+
+
+def test_bad_input_and_config(gains):
+    ctrl = PDCController(gains)
+    u = ctrl.update(1e-3, (0.5, 0.0), 0.5)
+    assert ctrl.update(1e-3, (math.nan, 0.0), 0.5) == u and ctrl.rejected == 1
+    assert ctrl.update(1e-3, (0.5, 0.0), math.inf) == u and ctrl.rejected == 2
+    with pytest.raises(ValueError):
+        ctrl.update(-1.0, (0.5, 0.0), 0.5)
+    with pytest.raises(ParameterError, match="strategy"):
+        ControllerConfig(strategy="bang")
+    with pytest.raises(ParameterError, match="ki"):
+        ControllerConfig(ki=-1.0)

@@ -1,0 +1,662 @@
+"""``etv-run``: bring up the suite for a scenario, record it, stop cleanly, summarise.
+
+Modes: ``lockstep`` (simulated time on ``/clock``; deterministic, as fast as the
+CPU allows) and ``realtime`` (wall clock, every node on its own timer).
+Layouts: ``--processes one`` (every node in this process, one executor) and
+``--processes many`` (each node its own process, started from its entry point
+with a generated ``--params-file``, as a user would).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+
+from etv_bringup.scenario import Scenario, describe_scenarios, load_scenario
+from etv_ros.env import prepare_ros_env
+
+ENTRY_POINTS = {
+    "etv_plant": "etv-plant",
+    "etv_reference": "etv-reference",
+    "etv_observer": "etv-observer",
+    "etv_controller": "etv-controller",
+}
+_OUTPUT = {
+    "reference": "/etv/reference",
+    "observer": "/etv/estimate/angle",
+    "controller": "/etv/voltage",
+}
+START_TIMEOUT = 30.0  # [s] for discovery of every node
+STALL_TIMEOUT = 10.0  # [s] a lockstep tick that takes longer aborts the run
+
+
+class RunError(RuntimeError):
+    """The run could not be completed (a node died, discovery or a tick timed out)."""
+
+
+@dataclass
+class RunResult:
+    """What a run did."""
+
+    bag: Path
+    mode: str
+    processes: str
+    ticks: int
+    sim_time: float
+    wall_time: float
+    recorded: dict = field(default_factory=dict)
+
+    @property
+    def speed(self) -> float:
+        """Simulated seconds per wall second."""
+        return self.sim_time / self.wall_time if self.wall_time > 0 else float("nan")
+
+
+def _designed_gains(scenario: Scenario, out: Path) -> Path | None:
+    """Design the gains once for the run (when the scenario asks) and write them."""
+    if "controller" not in scenario.nodes and "observer" not in scenario.nodes:
+        return None
+    given = scenario.sections.get("controller", {}).get("gains_file") or scenario.sections.get(
+        "observer", {}
+    ).get("gains_file")
+    if given:
+        return Path(given)
+    from etv_core.gains_format import save_gains
+    from etv_design.synthesis import loop_gains
+
+    path = out / "gains.yaml"
+    save_gains(path, loop_gains(scenario.params, **scenario.design))
+    return path
+
+
+CONTROLLERS = ("ts-pdc", "switched-uio", "pid")
+"""``--controller`` choices: the T-S PDC with the NUIO (the paper's method) and the baselines."""
+
+
+def with_controller(scenario: Scenario, controller: str) -> Scenario:
+    """``scenario`` with the controller and observer ``strategy`` parameters of ``controller``
+    (one of :data:`CONTROLLERS`; ``ts-pdc`` is the controller strategy ``tracking``)."""
+    from etv_controller.strategies import CLI_NAMES, OBSERVER_FOR
+
+    if controller not in CLI_NAMES:
+        raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}, got {controller!r}")
+    strategy = CLI_NAMES[controller]
+    sections = dict(scenario.sections)
+    sections["controller"] = {**sections.get("controller", {}), "strategy": strategy}
+    sections["observer"] = {**sections.get("observer", {}), "strategy": OBSERVER_FOR[strategy]}
+    return dataclasses.replace(scenario, sections=sections)
+
+
+def bag_custom_data(scenario: Scenario, mode: str) -> dict:
+    """What the bag records about the run (``custom_data`` in metadata.yaml)."""
+    plant = scenario.node_parameters()["etv_plant"]
+    data = {
+        "scenario": scenario.name,
+        "params": scenario.params,
+        "seed": str(scenario.seed),
+        "mode": mode,
+        "loop_rate_hz": str(float(scenario.rate_hz)),
+    }
+    if "controller" in scenario.nodes:
+        data["controller"] = str(
+            scenario.sections.get("controller", {}).get("strategy", "tracking")
+        )
+    if plant.get("disturbance.step_amplitude", 0.0):
+        data["perturbation_time"] = str(float(plant.get("disturbance.step_time", 6.0)))
+    return data
+
+
+def node_parameters(scenario: Scenario, gains: Path | None) -> dict[str, dict]:
+    params = scenario.node_parameters()
+    for node in ("etv_observer", "etv_controller"):
+        if node in params and gains is not None:
+            params[node].setdefault("gains_file", str(gains))
+        if node in params:
+            params[node].setdefault("params", scenario.params)  # what the baselines design for
+    return params
+
+
+def _to_ros_params(values: dict) -> list:
+    from rclpy.parameter import Parameter
+
+    return [Parameter(k, value=list(v) if isinstance(v, tuple) else v) for k, v in values.items()]
+
+
+def _node_classes():
+    from etv_plant.node import PlantNode
+    from etv_reference.node import ReferenceNode
+
+    classes = {"etv_plant": PlantNode, "etv_reference": ReferenceNode}
+    try:
+        from etv_controller.node import ControllerNode
+        from etv_observer.node import ObserverNode
+
+        classes.update(etv_observer=ObserverNode, etv_controller=ControllerNode)
+    except ImportError:
+        pass
+    return classes
+
+
+class _Progress:
+    """Prints simulated time and speed about once a second (to stderr)."""
+
+    def __init__(self, total: float, enabled: bool):
+        self.total, self.enabled = total, enabled
+        self.t0 = time.monotonic()
+        self.last = self.t0
+
+    def __call__(self, sim: float, force: bool = False) -> None:
+        now = time.monotonic()
+        if not self.enabled or (now - self.last < 1.0 and not force):
+            return
+        self.last = now
+        wall = now - self.t0
+        tty = sys.stderr.isatty()  # redraw one line on a terminal, else one per report
+        print(
+            f"{chr(13) if tty else ''}  {sim:6.2f} / {self.total:.2f} s simulated, "
+            f"{sim / wall if wall > 0 else 0.0:5.2f} x real time",
+            end="" if tty else "\n",
+            file=sys.stderr,
+            flush=True,
+        )
+        if force and tty:
+            print(file=sys.stderr)
+
+
+def _wait_matched(executor, nodes, deadline: float) -> None:
+    """Spin until every publisher of the in-process nodes is matched to all its readers."""
+    wanted = {}
+    for node in nodes:
+        for sub in node.subscriptions:
+            wanted[sub.topic_name] = wanted.get(sub.topic_name, 0) + 1
+    while True:
+        pending = [
+            (node.get_name(), pub.topic_name)
+            for node in nodes
+            for pub in node.publishers
+            if pub.get_subscription_count() < wanted.get(pub.topic_name, 0)
+        ]
+        if not pending:
+            return
+        if time.monotonic() > deadline:
+            raise RunError(f"discovery timed out: {pending[:3]} not matched")
+        executor.spin_once(timeout_sec=0.01)
+
+
+def run_in_process(
+    scenario: Scenario,
+    out: Path,
+    lockstep: bool,
+    domain_id: int,
+    gains: Path | None,
+    progress: bool = True,
+) -> RunResult:
+    """All nodes in one process and one executor."""
+    import rclpy
+    from rclpy.context import Context
+
+    from etv_bag.recorder_node import Recorder
+    from etv_ros.clock_master import ClockMaster
+    from etv_ros.entry import make_executor
+
+    ctx = Context()
+    _init(ctx, domain_id)
+    nodes = []
+    executor = None
+    try:
+        classes = _node_classes()
+        params = node_parameters(scenario, gains)
+        for name, values in params.items():
+            if name not in classes:
+                raise RunError(f"node {name} is not available in this installation")
+            nodes.append(
+                classes[name](
+                    context=ctx, lockstep=lockstep, parameter_overrides=_to_ros_params(values)
+                )
+            )
+        recorder = Recorder(
+            str(out),
+            context=ctx,
+            use_sim_time=lockstep,
+            custom_data=bag_custom_data(scenario, "lockstep" if lockstep else "realtime"),
+        )
+        nodes.append(recorder)
+        executor = make_executor(ctx)
+        for node in nodes:
+            executor.add_node(node)
+        show = _Progress(scenario.duration, progress)
+        if lockstep:
+            master = ClockMaster(
+                scenario.ticks,
+                1.0 / scenario.rate_hz,
+                context=ctx,
+                answer_topic=_answer_topic(scenario),
+            )
+            executor.add_node(master)
+            _wait_matched(executor, nodes + [master], time.monotonic() + START_TIMEOUT)
+            t0 = time.monotonic()
+            ticks = _drive_lockstep(executor, master, show)
+        else:
+            _wait_matched(executor, nodes, time.monotonic() + START_TIMEOUT)
+            t0 = time.monotonic()
+            end = t0 + scenario.duration
+            while time.monotonic() < end:
+                executor.spin_once(timeout_sec=0.005)
+                show(time.monotonic() - t0)
+            ticks = None
+        wall = time.monotonic() - t0
+        published = _published_counts(nodes)
+        _drain(executor, recorder, published)
+        show(scenario.duration if lockstep else wall, force=True)
+        recorder.close()
+        return RunResult(
+            out,
+            "lockstep" if lockstep else "realtime",
+            "one",
+            ticks if ticks is not None else nodes[0].loop.tick,
+            scenario.duration if lockstep else wall,
+            wall,
+            dict(recorder.counts),
+        )
+    finally:
+        if executor is not None:
+            executor.shutdown()
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+
+
+def _init(ctx, domain_id: int) -> None:
+    """Init a private context; Ctrl-C raises KeyboardInterrupt (rclpy's handler would
+    only shut the context down and leave the run loop spinning)."""
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    rclpy.init(context=ctx, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
+
+
+def _drive_lockstep(executor, master, show, check=lambda: None) -> int:
+    """Start the clock and spin until every tick is answered; ``check`` runs while a tick
+    is pending (e.g. that the node processes are alive). Returns the ticks answered."""
+    master.start()
+    last, last_change = -1, time.monotonic()
+    while not master.done:
+        executor.spin_once(timeout_sec=0.1)
+        if master.answered != last:
+            last, last_change = master.answered, time.monotonic()
+        else:
+            check()
+            if time.monotonic() - last_change > STALL_TIMEOUT:
+                raise RunError(f"lockstep stalled at tick {master.answered}")
+        show(master.sim_time)
+    return master.answered
+
+
+def _answer_topic(scenario: Scenario) -> str:
+    from etv_core import contract
+
+    return contract.VOLTAGE if "controller" in scenario.nodes else contract.ANGLE
+
+
+def _published_counts(nodes) -> dict:
+    """Messages each in-process node published per data topic (one per tick)."""
+    out = {}
+    for node in nodes:
+        loop = getattr(node, "loop", None) or getattr(node, "_loop", None)
+        if loop is None:
+            continue
+        for pub in node.publishers:
+            if pub.topic_name.startswith("/etv/"):
+                out[pub.topic_name] = loop.tick
+    return out
+
+
+def _drain(executor, recorder, published: dict, timeout: float = 10.0) -> None:
+    """Spin until the recorder has every message that was published."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if all(recorder.counts.get(t, 0) >= n for t, n in published.items()):
+            return
+        executor.spin_once(timeout_sec=0.01)
+
+
+def _entry(command: str) -> str:
+    local = Path(sys.executable).parent / command
+    return str(local) if local.exists() else command
+
+
+def run_processes(
+    scenario: Scenario,
+    out: Path,
+    lockstep: bool,
+    domain_id: int,
+    gains: Path | None,
+    progress: bool = True,
+) -> RunResult:
+    """Each node its own process; this process runs the clock master (lockstep)."""
+    import rclpy
+    from rclpy.context import Context
+
+    from etv_core import contract
+    from etv_ros.clock_master import ClockMaster
+    from etv_ros.entry import make_executor
+
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
+    param_dir = out / "params"
+    param_dir.mkdir(parents=True, exist_ok=True)
+    procs: list[subprocess.Popen] = []
+    ctx = Context()
+    _init(ctx, domain_id)
+    master = None
+    executor = make_executor(ctx)
+    try:
+        mode = ["-p", f"lockstep:={'true' if lockstep else 'false'}"]
+        for name, values in node_parameters(scenario, gains).items():
+            path = param_dir / f"{name}.yaml"
+            clean = {k: list(v) if isinstance(v, tuple) else v for k, v in values.items()}
+            path.write_text(yaml.safe_dump({name: {"ros__parameters": clean}}))
+            procs.append(
+                subprocess.Popen(
+                    [_entry(ENTRY_POINTS[name]), "--ros-args", "--params-file", str(path)] + mode,
+                    env=env,
+                )
+            )
+        rec_cmd = [_entry("etv-record"), "--out", str(out)]
+        for key, value in bag_custom_data(scenario, "lockstep" if lockstep else "realtime").items():
+            rec_cmd += ["--custom-data", f"{key}={value}"]
+        if lockstep:
+            rec_cmd.append("--use-sim-time")
+        recorder = subprocess.Popen(rec_cmd, env=env)
+        procs.append(recorder)
+        show = _Progress(scenario.duration, progress)
+        n_nodes = len(scenario.nodes)
+        deadline = time.monotonic() + START_TIMEOUT
+        if lockstep:
+            master = ClockMaster(
+                scenario.ticks,
+                1.0 / scenario.rate_hz,
+                context=ctx,
+                answer_topic=_answer_topic(scenario),
+            )
+            executor.add_node(master)
+            # each lockstep node: TickLoop + TimeSource on /clock; the recorder: TimeSource
+            matched = _RecorderMatched(master, _produced_topics(scenario))
+            while master.clock_subscribers() < 2 * n_nodes + 1 or not matched.all:
+                _check_alive(procs)
+                if time.monotonic() > deadline:
+                    raise RunError(
+                        "discovery timed out: not every node came up "
+                        f"(recorder unmatched on {matched.missing})"
+                    )
+                executor.spin_once(timeout_sec=0.05)
+            settle = time.monotonic() + 1.0  # let the nodes match each other too
+            while time.monotonic() < settle:
+                executor.spin_once(timeout_sec=0.05)
+            t0 = time.monotonic()
+            ticks = _drive_lockstep(executor, master, show, lambda: _check_alive(procs))
+        else:
+            watcher = rclpy.create_node("etv_run_watch", context=ctx)
+            executor.add_node(watcher)
+            # every publisher up, and the recorder subscribed to every data topic
+            wanted = [contract.ANGLE] + [_OUTPUT[n] for n in scenario.nodes if n in _OUTPUT]
+            while not all(
+                watcher.count_publishers(t) >= 1 and watcher.count_subscribers(t) >= 1
+                for t in wanted
+            ):
+                _check_alive(procs)
+                if time.monotonic() > deadline:
+                    raise RunError("discovery timed out: not every node came up")
+                executor.spin_once(timeout_sec=0.05)
+            settle = time.monotonic() + 1.0  # let the nodes match each other too
+            while time.monotonic() < settle:
+                executor.spin_once(timeout_sec=0.05)
+            t0 = time.monotonic()
+            while time.monotonic() - t0 < scenario.duration:
+                _check_alive(procs)
+                executor.spin_once(timeout_sec=0.05)
+                show(time.monotonic() - t0)
+            ticks = int(scenario.duration * scenario.rate_hz)
+        wall = time.monotonic() - t0
+        show(scenario.duration if lockstep else wall, force=True)
+        if lockstep:
+            _wait_recorded(out, ticks, scenario)
+    finally:
+        _stop(procs[:-1])  # the nodes first: nothing more is published
+        _stop(procs[-1:])  # then the recorder, which finalises the bag
+        executor.shutdown()
+        if master is not None:
+            master.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+    from etv_bag.bag_reader import message_counts
+
+    return RunResult(
+        out,
+        "lockstep" if lockstep else "realtime",
+        "many",
+        ticks,
+        scenario.duration if lockstep else wall,
+        wall,
+        message_counts(out),
+    )
+
+
+def _wait_recorded(out: Path, ticks: int, scenario: Scenario, timeout: float = 10.0) -> None:
+    """Wait until the recorder process has flushed every tick of every node to disk."""
+    from etv_bag.bag_reader import BagReadError, message_counts
+    from etv_core import contract
+
+    expected = [contract.ANGLE] + ([contract.VOLTAGE] if "controller" in scenario.nodes else [])
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        try:
+            counts = message_counts(out)
+        except BagReadError:
+            counts = {}
+        if all(counts.get(t, 0) >= ticks for t in expected):
+            return
+        time.sleep(0.1)
+
+
+def _produced_topics(scenario: Scenario) -> list[str]:
+    from etv_core import contract
+
+    out = [contract.ANGLE, *contract.TRUTH_TOPICS]
+    return (
+        out
+        + [_OUTPUT[n] for n in scenario.nodes if n in _OUTPUT]
+        + ([contract.ESTIMATE_VELOCITY] if "observer" in scenario.nodes else [])
+    )
+
+
+class _RecorderMatched:
+    """Follows the recorder's ``matched publishers`` status (``contract.RECORDER_STATUS``)."""
+
+    def __init__(self, node, topics: list[str]):
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        from etv_bag.recorder_node import MATCHED_STATUS
+        from etv_core import contract
+        from etv_ros.qos import topic_qos
+
+        self._topics, self._name = topics, MATCHED_STATUS
+        self.counts: dict[str, int] = {}
+        node.create_subscription(
+            DiagnosticArray, contract.RECORDER_STATUS, self._on_diag, topic_qos()
+        )
+
+    def _on_diag(self, msg) -> None:
+        for status in msg.status:
+            if status.name == self._name:
+                self.counts = {kv.key: int(kv.value) for kv in status.values}
+
+    @property
+    def missing(self) -> list[str]:
+        return [t for t in self._topics if self.counts.get(t, 0) < 1]
+
+    @property
+    def all(self) -> bool:
+        return not self.missing
+
+
+def _check_alive(procs) -> None:
+    for p in procs:
+        if p.poll() is not None:
+            raise RunError(f"{Path(p.args[0]).name} exited with code {p.returncode}")
+
+
+def _stop(procs, timeout: float = 10.0) -> None:
+    """SIGINT every child (the recorder finalises its bag), then wait, then kill."""
+    for p in procs:
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+    deadline = time.monotonic() + timeout
+    for p in procs:
+        try:
+            p.wait(timeout=max(0.1, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+
+
+def default_out(scenario: Scenario, mode: str) -> Path:
+    return Path("bags") / f"{scenario.name}-{mode}-{time.strftime('%Y%m%d-%H%M%S')}"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="etv-run",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="scenarios (name, or a path to a scenario YAML file):\n"
+        + describe_scenarios()
+        + "\n\nexample: etv-run --scenario paper --mode lockstep --duration 10 --seed 1 "
+        "--out bags/paper",
+    )
+    parser.add_argument("--scenario", default="paper", help="scenario name or file (default paper)")
+    parser.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    parser.add_argument(
+        "--processes",
+        choices=("one", "many"),
+        default="one",
+        help="all nodes in this process, or each node its own process",
+    )
+    parser.add_argument("--duration", type=float, help="override the scenario's duration [s]")
+    parser.add_argument("--seed", type=int, help="override the scenario's seed")
+    parser.add_argument(
+        "--controller",
+        choices=CONTROLLERS,
+        help="control strategy: ts-pdc (the paper's T-S PDC + NUIO), "
+        "switched-uio (switched-system UIO baseline), pid (industry "
+        "baseline); default: the scenario's (ts-pdc)",
+    )
+    parser.add_argument(
+        "--out", type=Path, help="bag directory (default bags/<scenario>-<mode>-<time>)"
+    )
+    parser.add_argument(
+        "--domain-id",
+        type=int,
+        default=int(os.environ.get("ROS_DOMAIN_ID", "0") or 0),
+        help="ROS domain id (default $ROS_DOMAIN_ID or 0)",
+    )
+    parser.add_argument("--no-plots", action="store_true", help="do not write PNG figures")
+    parser.add_argument("--quiet", action="store_true", help="no progress line")
+    return parser
+
+
+def run(
+    scenario: Scenario,
+    mode: str = "lockstep",
+    processes: str = "one",
+    out: Path | None = None,
+    domain_id: int = 0,
+    progress: bool = True,
+) -> RunResult:
+    """Run ``scenario`` and record it to ``out``; the Python face of ``etv-run``."""
+    prepare_ros_env()
+    out = Path(out) if out is not None else default_out(scenario, mode)
+    if out.exists() and any(out.iterdir()):
+        raise FileExistsError(f"{out} exists and is not empty; choose another --out")
+    created = not out.exists()
+    out.mkdir(parents=True, exist_ok=True)
+    try:  # gains and every node's parameters checked before anything starts
+        try:
+            gains = _designed_gains(scenario, out)
+        except ValueError as exc:
+            raise type(exc)(f"scenario {scenario.name}: design: {exc}") from None
+        from etv_bringup.preflight import check_nodes
+
+        check_nodes(
+            scenario.name,
+            node_parameters(scenario, gains),
+            _node_classes(),
+            _to_ros_params,
+            mode == "lockstep",
+            domain_id,
+        )
+    except BaseException:
+        if created:
+            import shutil
+
+            shutil.rmtree(out, ignore_errors=True)
+        raise
+    runner = run_in_process if processes == "one" else run_processes
+    return runner(scenario, out, mode == "lockstep", domain_id, gains, progress)
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    opts = parser.parse_args(argv)
+    if opts.duration is not None and not opts.duration > 0:
+        parser.error("--duration must be > 0")
+    if opts.seed is not None and opts.seed < 0:
+        parser.error("--seed must be >= 0")
+    if not 0 <= opts.domain_id <= 232:
+        parser.error("--domain-id must be in 0..232")
+    signal.signal(signal.SIGTERM, _interrupt)  # stop like Ctrl-C: close the bag
+    try:
+        scenario = load_scenario(opts.scenario).with_overrides(opts.duration, opts.seed)
+        if opts.controller is not None:
+            scenario = with_controller(scenario, opts.controller)
+        print(
+            f"etv-run: {scenario.name} ({scenario.description}), {opts.mode}, "
+            f"processes={opts.processes}, {scenario.duration:g} s, seed {scenario.seed}",
+            file=sys.stderr,
+        )
+        result = run(
+            scenario, opts.mode, opts.processes, opts.out, opts.domain_id, progress=not opts.quiet
+        )
+    except KeyboardInterrupt:
+        print("\netv-run: interrupted; the bag holds what was recorded until then", file=sys.stderr)
+        return 130
+    except (ValueError, OSError, RunError) as exc:
+        print(f"etv-run: error: {exc}", file=sys.stderr)
+        return 2
+    print(
+        f"bag: {result.bag}  ({result.ticks} ticks, {result.sim_time:.2f} s in "
+        f"{result.wall_time:.2f} s wall, {result.speed:.2f} x real time)"
+    )
+    from etv_bringup.summary import summarise
+
+    try:
+        print(summarise(result.bag, plots=not opts.no_plots))
+    except ValueError as exc:
+        print(f"etv-run: no metrics for this bag: {exc}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,117 @@
+"""The closed loop on the pure cores, without ROS: the same tick order as lockstep.
+
+Tick ``k``: the plant integrates over the last period with the command of tick
+``k - 1`` and reports ``y_k``; the reference gives ``y_d,k``; the observer
+updates with ``y_k`` and ``u_{k-1}``; the controller computes ``u_k``. The
+lockstep node suite runs exactly this order, so the two agree to the bit.
+The nodes' safety layers run here too: the plant's injected faults
+(``fault.*``), the observer's input checks and residual monitor
+(``residual.*``) and the controller's fallback (``fallback_ticks``), so a fault
+scenario also agrees to the bit.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from etv_bringup.scenario import Scenario
+from etv_controller import strategies
+from etv_controller.fallback import SafeController
+from etv_controller.pdc import ControllerConfig
+from etv_core import contract
+from etv_core.parameters import PhysicalParams
+from etv_observer.residual import MonitoredObserver, ResidualConfig
+from etv_observer.strategies import make_observer
+from etv_plant.faults import FaultInjector, Faults
+from etv_plant.plant import Disturbances, Sensor, ThrottlePlant
+from etv_reference.profiles import Reference, ReferenceConfig
+
+
+def _prefixed(values: dict, prefix: str) -> dict:
+    return {k[len(prefix) :]: v for k, v in values.items() if k.startswith(prefix)}
+
+
+def _fields(cls, values: dict) -> dict:
+    names = set(cls.__dataclass_fields__)
+    return {k: v for k, v in values.items() if k in names}
+
+
+def build_cores(scenario: Scenario, gains):
+    """Plant, reference, observer and controller cores configured by ``scenario``."""
+    params = scenario.node_parameters()
+    plant_p = params["etv_plant"]
+    physical = PhysicalParams(**_fields(PhysicalParams, plant_p))  # set + section overrides
+    plant = ThrottlePlant(
+        physical,
+        Disturbances(**_prefixed(plant_p, "disturbance.")),
+        Sensor(**_prefixed(plant_p, "sensor.")),
+        theta_init=plant_p.get("theta_init"),
+    )
+    reference = Reference(
+        ReferenceConfig(**_fields(ReferenceConfig, params.get("etv_reference", {})))
+    )
+    # every strategy (controller and observer sections' ``strategy``): etv_controller.strategies
+    observer = make_observer(
+        params.get("etv_observer", {}).get("strategy", "nuio"), gains, scenario.params
+    )
+    controller = strategies.make_controller(
+        ControllerConfig(**_fields(ControllerConfig, params.get("etv_controller", {}))),
+        gains,
+        scenario.params,
+    )
+    return plant, reference, observer, controller
+
+
+def simulate(scenario: Scenario, gains) -> dict[str, np.ndarray]:
+    """Run ``scenario`` on the cores; one array per contract topic, one value per tick."""
+    plant, reference, core, controller = build_cores(scenario, gains)
+    params = scenario.node_parameters()
+    faults = FaultInjector(Faults(**_prefixed(params["etv_plant"], "fault.")))
+    plate = gains.reduced_params()
+    observer = MonitoredObserver(
+        core,
+        ResidualConfig(**_prefixed(params.get("etv_observer", {}), "residual.")),
+        (plate.theta_min, plate.theta_max),
+        plate.v_supply,
+    )
+    safe = SafeController(controller, controller.config.fallback_ticks)
+    dt = 1.0 / scenario.rate_hz
+    n = scenario.ticks
+    topics = (
+        (contract.ANGLE,)
+        + contract.TRUTH_TOPICS
+        + (
+            contract.REFERENCE,
+            contract.ESTIMATE_ANGLE,
+            contract.ESTIMATE_VELOCITY,
+            contract.VOLTAGE,
+        )
+    )
+    out = {t: np.empty(n) for t in topics}
+    u = 0.0
+    for k in range(n):
+        step = dt if k > 0 else 0.0
+        plant.step(step, faults.voltage((k - 1) * dt, u) if k > 0 else u)
+        s = plant.sample()
+        y = faults.measure(k * dt, s.angle_measured)
+        y_d, _ = reference.value(k * dt)
+        x_hat = observer.update(step, y, u)
+        u = safe.update(step, x_hat, y, y_d)
+        for topic, value in zip(
+            topics,
+            (
+                y,
+                s.theta,
+                s.omega,
+                s.current,
+                s.voltage_applied,
+                s.disturbance,
+                y_d,
+                x_hat[0],
+                x_hat[1],
+                u,
+            ),
+        ):
+            out[topic][k] = value
+    out["t"] = np.arange(n) * dt
+    return out

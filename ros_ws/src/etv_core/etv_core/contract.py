@@ -1,0 +1,60 @@
+"""The interface contract: every topic name, the QoS settings and the loop rate (no rclpy).
+
+No node spells a topic as a string literal; they all import from here. The rclpy
+profile built from :data:`QOS` is :func:`etv_ros.qos.topic_qos`.
+All data topics are ``std_msgs/msg/Float64`` in SI units (rad, rad/s, V, A),
+published once per tick of the loop.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+LOOP_RATE_HZ = 1000.0
+"""Default loop rate of every node."""
+
+FLOAT64 = "std_msgs/msg/Float64"
+DIAGNOSTIC_ARRAY = "diagnostic_msgs/msg/DiagnosticArray"
+CLOCK = "rosgraph_msgs/msg/Clock"
+
+REFERENCE = "/etv/reference"  # y_d, desired plate angle [rad]
+ANGLE = "/etv/angle"  # y, measured plate angle [rad]
+VOLTAGE = "/etv/voltage"  # u, armature voltage command [V]
+ESTIMATE_ANGLE = "/etv/estimate/angle"  # x_hat_1 [rad]
+ESTIMATE_VELOCITY = "/etv/estimate/velocity"  # x_hat_2 [rad/s]
+TRUTH_ANGLE = "/etv/truth/angle"  # plate angle [rad]
+TRUTH_VELOCITY = "/etv/truth/velocity"  # plate angular velocity [rad/s]
+TRUTH_CURRENT = "/etv/truth/current"  # armature current [A]
+TRUTH_VOLTAGE_APPLIED = "/etv/truth/voltage_applied"  # after supply saturation [V]
+TRUTH_DISTURBANCE = "/etv/truth/disturbance"  # unknown input d(t) [-]
+DIAGNOSTICS = "/diagnostics"
+CLOCK_TOPIC = "/clock"
+RECORDER_STATUS = "/etv/recorder/status"  # DiagnosticArray: publishers matched per topic
+"""The recorder's bring-up handshake (not recorded): ``etv-run --processes many``
+starts the clock once every recorded topic has a matched publisher."""
+
+TRUTH_TOPICS = (
+    TRUTH_ANGLE,
+    TRUTH_VELOCITY,
+    TRUTH_CURRENT,
+    TRUTH_VOLTAGE_APPLIED,
+    TRUTH_DISTURBANCE,
+)
+DATA_TOPICS = (REFERENCE, ANGLE, VOLTAGE, ESTIMATE_ANGLE, ESTIMATE_VELOCITY) + TRUTH_TOPICS
+"""Every Float64 topic of the contract."""
+
+TOPIC_TYPES = {**{t: FLOAT64 for t in DATA_TOPICS}, DIAGNOSTICS: DIAGNOSTIC_ARRAY}
+"""Topic -> ROS type name, for everything a recorder should capture."""
+
+
+@dataclass(frozen=True)
+class QosSpec:
+    """The one QoS profile of the suite, independent of rclpy."""
+
+    history: str = "keep_last"
+    depth: int = 1000  # a lagging recorder process must not lose samples (reliable, keep_last)
+    reliability: str = "reliable"
+    durability: str = "volatile"
+
+
+QOS = QosSpec()

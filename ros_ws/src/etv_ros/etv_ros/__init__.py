@@ -1,0 +1,30 @@
+"""The rclpy kit every node of the suite runs on.
+
+Modules:
+
+* ``clock_master``: The lockstep clock master: publishes /clock one tick at a time.
+* ``diagnostics``: Health reporting on /diagnostics (diagnostic_msgs/DiagnosticArray).
+* ``entry``: Entry-point plumbing shared by every node: the Jazzy init/spin/shutdown pattern.
+* ``env``: The one place that prepares the process environment for ROS 2.
+* ``loop``: The tick loop every node runs: a wall-clock timer or the lockstep /clock.
+* ``node_gains``: Gains for the observer and controller nodes: from parameters, a gains file, or a
+  design.
+* ``node_params``: Declare a frozen dataclass as ROS parameters, with descriptors and validation.
+* ``params_file``: Checks of the ROS params files a user hands a node (--ros-args --params-file
+  FILE).
+* ``qos``: The rclpy QoS profiles of the contract (etv_core.contract.QOS).
+* ``timing``: Timer jitter, deadline misses and step cost of a realtime loop, in constant memory.
+"""
+
+__all__ = [
+    "clock_master",
+    "diagnostics",
+    "entry",
+    "env",
+    "loop",
+    "node_gains",
+    "node_params",
+    "params_file",
+    "qos",
+    "timing",
+]

@@ -1,0 +1,70 @@
+"""The lockstep clock master: publishes ``/clock`` one tick at a time.
+
+Tick ``k + 1`` is published only when the controller's command of tick ``k``
+has arrived: the controller fires last in a tick (it needs the observer's
+estimate, which needs the plant's angle, and the reference), so its command
+means every node has answered tick ``k``.
+"""
+
+from __future__ import annotations
+
+import time
+
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64
+
+from etv_core import contract
+from etv_ros.qos import clock_qos, topic_qos
+
+
+class ClockMaster(Node):
+    """Advances simulated time by one period each time the loop has answered."""
+
+    def __init__(
+        self,
+        ticks: int,
+        period: float,
+        *,
+        context=None,
+        answer_topic: str = contract.VOLTAGE,
+        name: str = "etv_clock",
+    ):
+        super().__init__(name, context=context)
+        self.ticks = int(ticks)
+        self.period = float(period)
+        self.published = 0  # ticks published so far
+        self.answered = 0  # ticks answered so far
+        self.started_wall = None
+        self._pub = self.create_publisher(Clock, contract.CLOCK_TOPIC, clock_qos())
+        self._sub = self.create_subscription(Float64, answer_topic, self._on_answer, topic_qos())
+
+    @property
+    def done(self) -> bool:
+        return self.answered >= self.ticks
+
+    @property
+    def sim_time(self) -> float:
+        return self.answered * self.period
+
+    def clock_subscribers(self) -> int:
+        return self._pub.get_subscription_count()
+
+    def start(self) -> None:
+        """Publish tick 0."""
+        self.started_wall = time.monotonic()
+        self._publish_next()
+
+    def _publish_next(self) -> None:
+        if self.published >= self.ticks:
+            return
+        ns = round(self.published * self.period * 1e9)
+        msg = Clock()
+        msg.clock.sec, msg.clock.nanosec = divmod(ns, 1_000_000_000)
+        self._pub.publish(msg)
+        self.published += 1
+
+    def _on_answer(self, _msg: Float64) -> None:
+        self.answered += 1
+        if self.answered == self.published:
+            self._publish_next()

@@ -1,0 +1,94 @@
+"""Entry-point plumbing shared by every node: the Jazzy init/spin/shutdown pattern."""
+
+from __future__ import annotations
+
+import signal
+import sys
+from collections.abc import Callable
+
+from etv_ros.env import prepare_ros_env
+
+
+def run_node(make_node: Callable, args: list[str] | None = None) -> int:
+    """Init rclpy, build the node, spin until Ctrl-C or shutdown, and clean up.
+
+    ``make_node(args)`` gets the non-ROS arguments. Bad params files, bad ROS
+    arguments and domain errors while building the node (bad parameters or
+    files) are printed as one line, exit code 2.
+    """
+    prepare_ros_env()
+    import rclpy
+    from rclpy.exceptions import ParameterException
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.signals import SignalHandlerOptions
+
+    from etv_ros.params_file import params_file_problem
+
+    argv = sys.argv if args is None else args
+    problem = params_file_problem(list(argv))
+    if problem:
+        print(f"error: {problem}", file=sys.stderr)
+        return 2
+    stop = []
+
+    def request_stop(signum, frame):  # a flag, not an exception: callbacks finish cleanly
+        stop.append(signum)
+
+    signal.signal(signal.SIGINT, request_stop)
+    signal.signal(signal.SIGTERM, request_stop)
+    try:
+        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    except RuntimeError as exc:  # rclpy's RCLError: bad --ros-args
+        print(f"error: {str(exc).splitlines()[0].split(', at /')[0]}", file=sys.stderr)
+        return 2
+    node = None
+    try:
+        node = make_node(rclpy.utilities.remove_ros_args(argv)[1:])
+        executor = make_executor()
+        executor.add_node(node)
+        while rclpy.ok() and not stop:
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ValueError, TypeError, OSError, ParameterException) as exc:
+        print(f"error: {str(exc).strip()}", file=sys.stderr)
+        return 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+def node_main(
+    prog: str,
+    description: str,
+    parameters: list[str],
+    make_node: Callable,
+    argv: list[str] | None = None,
+) -> int:
+    """``main()`` of a node entry point: ``--help`` explains and lists the parameters,
+    anything else goes to :func:`run_node` (``--ros-args ...`` included)."""
+    import argparse
+
+    argv = sys.argv if argv is None else argv
+    parser = argparse.ArgumentParser(
+        prog=prog,
+        description=description,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="parameters (--ros-args -p NAME:=VALUE or --params-file FILE): "
+        + ", ".join(parameters),
+    )
+    if any(a in ("-h", "--help") for a in argv[1:]):
+        parser.print_help()
+        return 0
+    return run_node(lambda rest: (parser.parse_args(rest), make_node())[1], argv)
+
+
+def make_executor(context=None):
+    """The suite's executor: rclpy's EventsExecutor (about 10x the message rate of
+    SingleThreadedExecutor here). Its ``spin()`` never returns in rclpy 7.1.6, so
+    callers loop on ``spin_once(timeout_sec=...)``."""
+    from rclpy.experimental import EventsExecutor
+
+    return EventsExecutor(context=context)

@@ -1,0 +1,220 @@
+"""The tick loop every node runs: a wall-clock timer or the lockstep ``/clock``.
+
+A node hands :class:`TickLoop` its ``Float64`` inputs and a ``step`` callback
+and publishes its outputs from ``step``, once per tick.
+
+* realtime: ``step`` runs on a fixed-rate timer with the latest value of each
+  input (as an ECU task would).
+* lockstep: ``step`` for tick ``k`` runs once ``/clock`` has reached ``k *
+  period`` *and* every input has delivered its message for tick ``k - lag``.
+  Inputs are consumed by index, never "latest", so a run depends only on the
+  seed, not on message arrival order or machine load. ``lag=0`` inputs come
+  from a node earlier in the same tick (e.g. the observer reads the plant's
+  angle of this tick), ``lag=1`` from the previous tick (the plant applies the
+  controller's command of the previous tick), which breaks the loop.
+
+Bad timing of the inputs is counted, never fatal:
+
+* ``extra[topic]``: messages beyond the contract's one per tick. In realtime, a
+  second (third, ...) message between two ticks; only the latest is used. In
+  lockstep, a message more than one tick ahead of ``/clock``; it stays queued and
+  is consumed by index like any other.
+* ``fresh[topic]``: messages received since the previous tick (1 per tick in
+  lockstep; 0 means the value is stale in realtime).
+* ``clock_jumps``: ``/clock`` messages more than :data:`MAX_CATCHUP_TICKS`
+  ahead of the loop; the loop skips to the new time instead of running every
+  tick in between (which would hang a node without required inputs).
+* ``timing`` (realtime): jitter, deadline misses and step cost
+  (:class:`etv_ros.timing.TickTiming`).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+
+from std_msgs.msg import Float64
+
+from etv_core import contract
+from etv_ros.qos import clock_qos, topic_qos
+from etv_ros.timing import TickTiming
+
+MAX_CATCHUP_TICKS = 100
+"""A ``/clock`` jump beyond this many ticks is skipped over (counted in ``clock_jumps``)."""
+
+
+@dataclass(frozen=True)
+class Input:
+    """A ``Float64`` input: its topic, lockstep lag in ticks, value before the first message.
+
+    In lockstep a ``required`` input blocks the tick until its message for
+    ``tick - lag`` has arrived; an optional one passes ``None`` when it has not
+    (e.g. the plant without a controller, whose watchdog then holds 0 V).
+    """
+
+    topic: str
+    lag: int = 0
+    default: float = 0.0
+    required: bool = True
+
+
+StepFn = Callable[[int, Mapping[str, float]], None]
+
+
+def loop_overrides(lockstep: bool | None, rate_hz: float | None) -> list:
+    """Parameter overrides for a node built in-process in the given mode.
+
+    ``None`` leaves the value to the command line (``-p lockstep:=true``) or the
+    default. Constructor overrides win over the command line in rclpy, so entry
+    points pass ``None``.
+    """
+    from rclpy.parameter import Parameter
+
+    out = []
+    if lockstep is not None:
+        out += [
+            Parameter("lockstep", value=bool(lockstep)),
+            Parameter("use_sim_time", value=bool(lockstep)),
+        ]
+    if rate_hz is not None:
+        out.append(Parameter("rate_hz", value=float(rate_hz)))
+    return out
+
+
+def declare_loop_params(node) -> tuple[bool, float]:
+    """Declare the read-only ``lockstep`` and ``rate_hz`` parameters; return their values."""
+    from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+
+    node.declare_parameter(
+        "lockstep",
+        False,
+        ParameterDescriptor(
+            description="advance on /clock (simulated time, deterministic) instead of a wall timer",
+            read_only=True,
+        ),
+    )
+    node.declare_parameter(
+        "rate_hz",
+        contract.LOOP_RATE_HZ,
+        ParameterDescriptor(
+            description="loop rate [Hz]",
+            read_only=True,
+            floating_point_range=[FloatingPointRange(from_value=1.0, to_value=10000.0, step=0.0)],
+        ),
+    )
+    lockstep = node.get_parameter("lockstep").value
+    if lockstep and not node.get_parameter("use_sim_time").value:
+        from rclpy.parameter import Parameter
+
+        node.set_parameters([Parameter("use_sim_time", value=True)])  # clock = /clock
+    return lockstep, node.get_parameter("rate_hz").value
+
+
+class TickLoop:
+    """Runs ``step(tick, inputs)`` once per period, in realtime or lockstep."""
+
+    def __init__(self, node, step: StepFn, inputs: list[Input], period: float, lockstep: bool):
+        if not period > 0.0:
+            raise ValueError(f"loop period must be > 0, got {period!r}")
+        self._node = node
+        self._step = step
+        self._inputs = list(inputs)
+        self.period = float(period)
+        self.lockstep = lockstep
+        self.tick = 0
+        self.received = {i.topic: 0 for i in self._inputs}
+        self._latest = {i.topic: i.default for i in self._inputs}
+        self._queues = {i.topic: deque() for i in self._inputs}
+        self._popped = {i.topic: 0 for i in self._inputs}  # index of queue[0]
+        self._clock_tick = -1
+        self.extra = {i.topic: 0 for i in self._inputs}
+        self.fresh = {i.topic: 0 for i in self._inputs}
+        self._at_tick = {i.topic: 0 for i in self._inputs}
+        self.clock_jumps = 0
+        self.timing = None if lockstep else TickTiming(self.period)
+        self._subs = [
+            node.create_subscription(Float64, i.topic, self._make_cb(i.topic), topic_qos())
+            for i in self._inputs
+        ]
+        if lockstep:
+            from rosgraph_msgs.msg import Clock
+
+            self._clock_sub = node.create_subscription(
+                Clock, contract.CLOCK_TOPIC, self._on_clock, clock_qos()
+            )
+            self._timer = None
+        else:
+            self._timer = node.create_timer(self.period, self._on_timer)
+
+    def _make_cb(self, topic: str):
+        lag = next(i.lag for i in self._inputs if i.topic == topic)
+
+        def cb(msg: Float64) -> None:
+            self.received[topic] += 1
+            if self.lockstep:
+                if self.received[topic] - 1 + lag > self._clock_tick + 1:
+                    self.extra[topic] += 1
+                self._queues[topic].append(msg.data)
+                self._try_fire()
+            else:
+                if self.received[topic] - self._at_tick[topic] > 1:
+                    self.extra[topic] += 1
+                self._latest[topic] = msg.data
+
+        return cb
+
+    def _on_timer(self) -> None:
+        timing = self.timing
+        timing.start()
+        for topic, n in self.received.items():
+            self.fresh[topic] = n - self._at_tick[topic]
+            self._at_tick[topic] = n
+        self._step(self.tick, dict(self._latest))
+        self.tick += 1
+        timing.end()
+
+    def _on_clock(self, msg) -> None:
+        t = msg.clock.sec + msg.clock.nanosec * 1e-9
+        tick = int(round(t / self.period))
+        if tick - max(self.tick, self._clock_tick) > MAX_CATCHUP_TICKS:
+            self.clock_jumps += 1
+            self.tick = tick
+        self._clock_tick = max(self._clock_tick, tick)
+        self._try_fire()
+
+    def _value_for(self, inp: Input, tick: int):
+        """The input's value for ``tick`` in lockstep, or None while it has not arrived."""
+        index = tick - inp.lag
+        if index < 0:
+            return inp.default
+        q = self._queues[inp.topic]
+        while q and self._popped[inp.topic] < index:
+            q.popleft()
+            self._popped[inp.topic] += 1
+        if q and self._popped[inp.topic] == index:
+            return q[0]
+        return None
+
+    def _try_fire(self) -> None:
+        while self.tick <= self._clock_tick:
+            values = {}
+            for inp in self._inputs:
+                v = self._value_for(inp, self.tick)
+                if v is None and inp.required:
+                    return
+                values[inp.topic] = v
+            for inp in self._inputs:
+                self.fresh[inp.topic] = 0 if values[inp.topic] is None else 1
+            self._step(self.tick, values)
+            self.tick += 1
+
+    @property
+    def bursts(self) -> int:
+        """Messages beyond one per tick, over every input."""
+        return sum(self.extra.values())
+
+    @property
+    def time(self) -> float:
+        """Loop time of the current tick [s]."""
+        return self.tick * self.period
