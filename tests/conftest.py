@@ -13,13 +13,23 @@ from etv_ros.env import prepare_ros_env
 prepare_ros_env()  # ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, AMENT_PREFIX_PATH
 os.environ.setdefault("MPLBACKEND", "Agg")
 
-# Each test gets its own domain id, offset by the pid so parallel runs do not cross.
-_DOMAIN_IDS = itertools.count((os.getpid() * 7) % 90)
+
+def _domain_range() -> tuple[int, int]:
+    """Domain ids the tests may take: ``ETV_TEST_DOMAINS=LO-HI`` (inclusive), else 100-189
+    (valid on Fast DDS with LOCALHOST). Give parallel runs disjoint ranges."""
+    spec = os.environ.get("ETV_TEST_DOMAINS", "100-189")
+    lo, _, hi = spec.partition("-")
+    return int(lo), int(hi or lo)
+
+
+_LO, _HI = _domain_range()
+# Each test gets its own domain id, offset by the pid so parallel runs rarely cross.
+_DOMAIN_IDS = itertools.count((os.getpid() * 7) % (_HI - _LO + 1))
 
 
 def next_domain_id() -> int:
-    """A domain id for one test, in 100..189 (valid on Fast DDS with LOCALHOST)."""
-    return 100 + next(_DOMAIN_IDS) % 90
+    """A domain id for one test, cycling through the range of :func:`_domain_range`."""
+    return _LO + next(_DOMAIN_IDS) % (_HI - _LO + 1)
 
 
 @pytest.fixture

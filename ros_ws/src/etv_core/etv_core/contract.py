@@ -33,6 +33,27 @@ RECORDER_STATUS = "/etv/recorder/status"  # DiagnosticArray: publishers matched 
 """The recorder's bring-up handshake (not recorded): ``etv-run --processes many``
 starts the clock once every recorded topic has a matched publisher."""
 
+NAMESPACE = "/etv"
+"""Default namespace of every node. The ``/etv/...`` names above are the default
+resolved names (what bags and tools see); nodes publish and subscribe
+:func:`relative` names, so ``-r __ns:=/bank2`` moves a whole loop to ``/bank2/...``."""
+
+
+def relative(topic: str) -> str:
+    """A contract topic relative to :data:`NAMESPACE` (``/etv/angle`` -> ``angle``);
+    topics outside it (``/diagnostics``, ``/clock``) stay absolute."""
+    prefix = NAMESPACE + "/"
+    return topic[len(prefix):] if topic.startswith(prefix) else topic
+
+
+def resolve(topic: str, namespace: str = NAMESPACE) -> str:
+    """The resolved name of contract ``topic`` for a loop in ``namespace``."""
+    rel = relative(topic)
+    if rel.startswith("/"):
+        return rel
+    return namespace.rstrip("/") + "/" + rel
+
+
 TRUTH_TOPICS = (
     TRUTH_ANGLE,
     TRUTH_VELOCITY,
