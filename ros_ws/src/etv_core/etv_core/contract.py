@@ -43,7 +43,7 @@ def relative(topic: str) -> str:
     """A contract topic relative to :data:`NAMESPACE` (``/etv/angle`` -> ``angle``);
     topics outside it (``/diagnostics``, ``/clock``) stay absolute."""
     prefix = NAMESPACE + "/"
-    return topic[len(prefix):] if topic.startswith(prefix) else topic
+    return topic[len(prefix) :] if topic.startswith(prefix) else topic
 
 
 def resolve(topic: str, namespace: str = NAMESPACE) -> str:
