@@ -77,7 +77,9 @@ def code_dependencies(name: str) -> tuple[set[str], set[str]]:
     """(run-time, test-only) dependencies of package ``name`` from its imports."""
     folder = PACKAGES[name]
     run = dependency_keys(imports_of((folder / name).rglob("*.py")), name)
-    test = dependency_keys(imports_of((folder / "test").rglob("*.py")), name) - run
+    test_files = list((folder / "test").rglob("*.py"))
+    local = {f.stem for f in test_files}  # helpers beside the tests
+    test = dependency_keys(imports_of(test_files) - local, name) - run
     return run, test
 
 
