@@ -79,7 +79,7 @@ class ControllerNode(Node):
         self._input_timeout = self.get_parameter("input_timeout").value
         self._estimate_age = 0
         self._started = False  # realtime: a first finite estimate has arrived
-        self._pub = self.create_publisher(Float64, contract.VOLTAGE, topic_qos())
+        self._pub = self.create_publisher(Float64, contract.relative(contract.VOLTAGE), topic_qos())
         self.health = Health(self, "etv_controller")
         extra = (
             [Input(contract.ANGLE)]

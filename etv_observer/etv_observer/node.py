@@ -95,8 +95,12 @@ class ObserverNode(Node):
             core, self.residual, (plate.theta_min, plate.theta_max), plate.v_supply
         )
         qos = topic_qos()
-        self._angle = self.create_publisher(Float64, contract.ESTIMATE_ANGLE, qos)
-        self._velocity = self.create_publisher(Float64, contract.ESTIMATE_VELOCITY, qos)
+        self._angle = self.create_publisher(
+            Float64, contract.relative(contract.ESTIMATE_ANGLE), qos
+        )
+        self._velocity = self.create_publisher(
+            Float64, contract.relative(contract.ESTIMATE_VELOCITY), qos
+        )
         self.health = Health(self, "etv_observer")
         self.loop = TickLoop(
             self,

@@ -142,7 +142,7 @@ class PlantNode(Node):
         self.period = 1.0 / rate
         qos = topic_qos()
         topics = (contract.ANGLE,) + contract.TRUTH_TOPICS
-        self._pubs = [self.create_publisher(Float64, t, qos) for t in topics]
+        self._pubs = [self.create_publisher(Float64, contract.relative(t), qos) for t in topics]
         self.health = Health(self, "etv_plant")
         self._command = 0.0
         self._silent_ticks = 0

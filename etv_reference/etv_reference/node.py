@@ -68,7 +68,9 @@ class ReferenceNode(Node):
         except ParameterException as exc:
             raise ParameterError(str(exc)) from exc
         self._reference = Reference(self._params.value)
-        self._pub = self.create_publisher(Float64, contract.REFERENCE, topic_qos())
+        self._pub = self.create_publisher(
+            Float64, contract.relative(contract.REFERENCE), topic_qos()
+        )
         self._health = Health(self, hardware_id=NODE_NAME, rate_ticks=round(rate_hz))
         self._health.count("clamped", 0)
         self._loop = TickLoop(self, self._step, [], 1.0 / rate_hz, lockstep)

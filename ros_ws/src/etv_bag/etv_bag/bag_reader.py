@@ -21,6 +21,8 @@ from mcap.exceptions import McapError
 from mcap.records import Channel, Footer, Header, Message, Schema, Statistics
 from mcap.stream_reader import StreamReader
 
+from etv_core import contract
+
 FLOAT64 = "std_msgs/msg/Float64"
 _CDR_LE = b"\x00\x01\x00\x00"
 _CDR_BE = b"\x00\x00\x00\x00"
@@ -74,6 +76,8 @@ class Bag:
     @property
     def duration_ns(self) -> int:
         return (self.end_ns - self.start_ns) if self.message_count else 0
+
+    namespace: str = "/"  # the loop's namespace (custom_data), if it ran in one
 
     @property
     def custom_data(self) -> dict:
@@ -221,6 +225,10 @@ def read_bag(path, allow_empty: bool = False, decode_all: bool = True) -> Bag:
                 values, messages = np.array([m.data for m in messages], dtype=float), []
         topics[name] = TopicData(name, entry["type"], log[order], pub[order], values, messages)
     bag = Bag(bag_dir if path.is_dir() else path, files, metadata, topics, complete, stats_counts)
+    namespace = bag.custom_data.get("namespace")
+    if namespace:
+        bag.topics = _in_namespace(topics, namespace)
+        bag.namespace = namespace
     if not allow_empty and bag.message_count == 0:
         state = "" if complete else " (file truncated before its first complete chunk)"
         raise BagReadError(f"bag {str(path)!r} holds no messages{state}")
@@ -231,3 +239,23 @@ def message_counts(path) -> dict[str, int]:
     """Messages per topic in a bag (empty or not closed: what is readable)."""
     bag = read_bag(path, allow_empty=True, decode_all=False)
     return {name: data.count for name, data in bag.topics.items()}
+
+
+def _in_namespace(topics: dict[str, TopicData], namespace: str) -> dict[str, TopicData]:
+    """Topics of a loop recorded in ``namespace`` under their contract names
+    (``/bank2/etv/angle`` -> ``/etv/angle``, ``TopicData.name`` keeps the recorded
+    name); ``/diagnostics`` keeps only that loop's statuses, without the prefix."""
+    prefix = namespace.rstrip("/") + "/"
+    out = {}
+    for name, data in topics.items():
+        if name.startswith(prefix):
+            out["/" + name[len(prefix) :]] = data
+        elif name == contract.DIAGNOSTICS:
+            for msg in data.messages:
+                msg.status = [s for s in msg.status if s.name.startswith(prefix)]
+                for s in msg.status:
+                    s.name = "/" + s.name[len(prefix) :]
+            out[name] = data
+        else:
+            out[name] = data
+    return out

@@ -119,9 +119,16 @@ class Recorder(Node):
             "recorder": "etv-record",
             **{str(k): str(v) for k, v in (custom_data or {}).items()},
         }
+        ns = self.get_namespace()
+        self._channel = {t: contract.resolve(t, ns) for t in self.topics}  # bag topic names
+        if ns != "/":
+            custom["namespace"] = ns
         self._writer = Rosbag2McapWriter(
             out_dir,
-            {t: (ty, offered_qos(subscription_qos(t))) for t, ty in self.topics.items()},
+            {
+                self._channel[t]: (ty, offered_qos(subscription_qos(t)))
+                for t, ty in self.topics.items()
+            },
             chunk_size=chunk_size,
             flush_period=flush_period,
             custom_data=custom,
@@ -138,7 +145,7 @@ class Recorder(Node):
             holder.append(
                 self.create_subscription(
                     _message_class(type_name),
-                    topic,
+                    contract.relative(topic),
                     self._make_callback(topic, holder),
                     subscription_qos(topic),
                     raw=True,
@@ -149,7 +156,7 @@ class Recorder(Node):
             flush_period, self.flush, clock=Clock(clock_type=ClockType.STEADY_TIME)
         )
         self._matched_pub = self.create_publisher(
-            DiagnosticArray, contract.RECORDER_STATUS, topic_qos()
+            DiagnosticArray, contract.relative(contract.RECORDER_STATUS), topic_qos()
         )
         self._matched_timer = self.create_timer(
             MATCHED_PERIOD, self._publish_matched, clock=Clock(clock_type=ClockType.STEADY_TIME)
@@ -182,9 +189,10 @@ class Recorder(Node):
         add = self._writer.add_message
         now = self._now
         track = topic in self._single_publisher
+        channel = self._channel[topic]
 
         def record(data: bytes, info: dict) -> None:
-            add(topic, data, now(), info["source_timestamp"])
+            add(channel, data, now(), info["source_timestamp"])
             if track:
                 seq = info.get("publication_sequence_number")
                 if seq is not None:

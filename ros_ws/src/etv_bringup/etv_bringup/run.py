@@ -199,6 +199,7 @@ def run_in_process(
     domain_id: int,
     gains: Path | None,
     progress: bool = True,
+    namespace: str = "/",
 ) -> RunResult:
     """All nodes in one process and one executor."""
     import rclpy
@@ -209,7 +210,7 @@ def run_in_process(
     from etv_ros.entry import make_executor
 
     ctx = Context()
-    _init(ctx, domain_id)
+    _init(ctx, domain_id, namespace_args(namespace, lockstep))
     nodes = []
     executor = None
     try:
@@ -275,13 +276,29 @@ def run_in_process(
         rclpy.try_shutdown(context=ctx)
 
 
-def _init(ctx, domain_id: int) -> None:
-    """Init a private context; Ctrl-C raises KeyboardInterrupt (rclpy's handler would
-    only shut the context down and leave the run loop spinning)."""
+def namespace_args(namespace: str, lockstep: bool) -> list[str]:
+    """ROS remapping arguments that move a loop into ``namespace``: every node's
+    namespace, and in lockstep its ``/clock`` too (each lockstep loop has its own)."""
+    if namespace == "/":
+        return []
+    args = ["-r", f"__ns:={namespace}"]
+    return args + (["-r", f"/clock:={namespace}/clock"] if lockstep else [])
+
+
+def _init(ctx, domain_id: int, ros_args: list[str] = ()) -> None:
+    """Init a private context (``ros_args`` apply to every node in it); Ctrl-C raises
+    KeyboardInterrupt (rclpy's handler would only shut the context down and leave the
+    run loop spinning)."""
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
-    rclpy.init(context=ctx, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
+    args = ["etv-run", "--ros-args", *ros_args] if ros_args else None
+    rclpy.init(
+        args=args,
+        context=ctx,
+        domain_id=domain_id,
+        signal_handler_options=SignalHandlerOptions.NO,
+    )
 
 
 def _drive_lockstep(executor, master, show, check=lambda: None) -> int:
@@ -341,6 +358,7 @@ def run_processes(
     domain_id: int,
     gains: Path | None,
     progress: bool = True,
+    namespace: str = "/",
 ) -> RunResult:
     """Each node its own process; this process runs the clock master (lockstep)."""
     import rclpy
@@ -355,7 +373,7 @@ def run_processes(
     param_dir.mkdir(parents=True, exist_ok=True)
     procs: list[subprocess.Popen] = []
     ctx = Context()
-    _init(ctx, domain_id)
+    _init(ctx, domain_id, namespace_args(namespace, lockstep))
     master = None
     executor = make_executor(ctx)
     try:
@@ -366,7 +384,9 @@ def run_processes(
             path.write_text(yaml.safe_dump({name: {"ros__parameters": clean}}))
             procs.append(
                 subprocess.Popen(
-                    [_entry(ENTRY_POINTS[name]), "--ros-args", "--params-file", str(path)] + mode,
+                    [_entry(ENTRY_POINTS[name]), "--ros-args", "--params-file", str(path)]
+                    + mode
+                    + namespace_args(namespace, lockstep),
                     env=env,
                 )
             )
@@ -375,6 +395,8 @@ def run_processes(
             rec_cmd += ["--custom-data", f"{key}={value}"]
         if lockstep:
             rec_cmd.append("--use-sim-time")
+        if namespace != "/":
+            rec_cmd += ["--ros-args", *namespace_args(namespace, lockstep)]
         recorder = subprocess.Popen(rec_cmd, env=env)
         procs.append(recorder)
         show = _Progress(scenario.duration, progress)
@@ -490,7 +512,7 @@ class _RecorderMatched:
         self._topics, self._name = topics, MATCHED_STATUS
         self.counts: dict[str, int] = {}
         node.create_subscription(
-            DiagnosticArray, contract.RECORDER_STATUS, self._on_diag, topic_qos()
+            DiagnosticArray, contract.relative(contract.RECORDER_STATUS), self._on_diag, topic_qos()
         )
 
     def _on_diag(self, msg) -> None:
@@ -567,6 +589,12 @@ def build_parser() -> argparse.ArgumentParser:
         default=int(os.environ.get("ROS_DOMAIN_ID", "0") or 0),
         help="ROS domain id (default $ROS_DOMAIN_ID or 0)",
     )
+    parser.add_argument(
+        "--namespace",
+        default="/",
+        help="run the loop in this ROS namespace (e.g. bank2: topics /bank2/etv/..., and in "
+        "lockstep its own /bank2/clock), so two throttles share a domain without crossing",
+    )
     parser.add_argument("--no-plots", action="store_true", help="do not write PNG figures")
     parser.add_argument("--quiet", action="store_true", help="no progress line")
     return parser
@@ -579,8 +607,13 @@ def run(
     out: Path | None = None,
     domain_id: int = 0,
     progress: bool = True,
+    namespace: str = "/",
 ) -> RunResult:
-    """Run ``scenario`` and record it to ``out``; the Python face of ``etv-run``."""
+    """Run ``scenario`` and record it to ``out``; the Python face of ``etv-run``.
+    ``namespace`` (e.g. ``/bank2``) moves the whole loop to ``/bank2/etv/...``."""
+    from etv_core.contract import normalise_namespace
+
+    namespace = normalise_namespace(namespace)
     prepare_ros_env()
     out = Path(out) if out is not None else default_out(scenario, mode)
     if out.exists() and any(out.iterdir()):
@@ -609,7 +642,7 @@ def run(
             shutil.rmtree(out, ignore_errors=True)
         raise
     runner = run_in_process if processes == "one" else run_processes
-    return runner(scenario, out, mode == "lockstep", domain_id, gains, progress)
+    return runner(scenario, out, mode == "lockstep", domain_id, gains, progress, namespace)
 
 
 def _interrupt(signum, frame):
@@ -636,7 +669,13 @@ def main(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
         result = run(
-            scenario, opts.mode, opts.processes, opts.out, opts.domain_id, progress=not opts.quiet
+            scenario,
+            opts.mode,
+            opts.processes,
+            opts.out,
+            opts.domain_id,
+            progress=not opts.quiet,
+            namespace=opts.namespace,
         )
     except KeyboardInterrupt:
         print("\netv-run: interrupted; the bag holds what was recorded until then", file=sys.stderr)

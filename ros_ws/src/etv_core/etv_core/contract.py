@@ -34,24 +34,36 @@ RECORDER_STATUS = "/etv/recorder/status"  # DiagnosticArray: publishers matched 
 starts the clock once every recorded topic has a matched publisher."""
 
 NAMESPACE = "/etv"
-"""Default namespace of every node. The ``/etv/...`` names above are the default
-resolved names (what bags and tools see); nodes publish and subscribe
-:func:`relative` names, so ``-r __ns:=/bank2`` moves a whole loop to ``/bank2/...``."""
+"""Prefix of the contract's data topics. The ``/etv/...`` names above are what a loop
+in the root namespace uses (and what bag tools look up); nodes publish and subscribe
+the :func:`relative` names (``etv/angle``), so ``-r __ns:=/bank2`` or ``etv-run
+--namespace bank2`` moves a whole loop to ``/bank2/etv/...`` beside another."""
 
 
 def relative(topic: str) -> str:
-    """A contract topic relative to :data:`NAMESPACE` (``/etv/angle`` -> ``angle``);
-    topics outside it (``/diagnostics``, ``/clock``) stay absolute."""
-    prefix = NAMESPACE + "/"
-    return topic[len(prefix) :] if topic.startswith(prefix) else topic
+    """A contract data topic as a name relative to the node's namespace
+    (``/etv/angle`` -> ``etv/angle``); ``/diagnostics`` and ``/clock`` stay absolute."""
+    return topic[1:] if topic.startswith(NAMESPACE + "/") else topic
 
 
-def resolve(topic: str, namespace: str = NAMESPACE) -> str:
+def resolve(topic: str, namespace: str = "/") -> str:
     """The resolved name of contract ``topic`` for a loop in ``namespace``."""
     rel = relative(topic)
-    if rel.startswith("/"):
-        return rel
-    return namespace.rstrip("/") + "/" + rel
+    return rel if rel.startswith("/") else namespace.rstrip("/") + "/" + rel
+
+
+def normalise_namespace(namespace: str | None) -> str:
+    """``bank2``, ``/bank2/`` -> ``/bank2``; empty or None -> ``/``. Raises ValueError
+    on a name ROS would refuse."""
+    import re
+
+    ns = "/" + (namespace or "").strip("/")
+    if ns != "/" and not re.fullmatch(r"(/[A-Za-z][A-Za-z0-9_]*)+", ns):
+        raise ValueError(
+            f"namespace {namespace!r}: use letters, digits and _ in /-separated tokens, "
+            "each starting with a letter"
+        )
+    return ns
 
 
 TRUTH_TOPICS = (

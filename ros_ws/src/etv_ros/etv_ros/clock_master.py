@@ -37,7 +37,9 @@ class ClockMaster(Node):
         self.answered = 0  # ticks answered so far
         self.started_wall = None
         self._pub = self.create_publisher(Clock, contract.CLOCK_TOPIC, clock_qos())
-        self._sub = self.create_subscription(Float64, answer_topic, self._on_answer, topic_qos())
+        self._sub = self.create_subscription(
+            Float64, contract.relative(answer_topic), self._on_answer, topic_qos()
+        )
 
     @property
     def done(self) -> bool:

@@ -134,7 +134,9 @@ class TickLoop:
         self.clock_jumps = 0
         self.timing = None if lockstep else TickTiming(self.period)
         self._subs = [
-            node.create_subscription(Float64, i.topic, self._make_cb(i.topic), topic_qos())
+            node.create_subscription(
+                Float64, contract.relative(i.topic), self._make_cb(i.topic), topic_qos()
+            )
             for i in self._inputs
         ]
         if lockstep:
