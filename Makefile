@@ -1,6 +1,7 @@
 # Two commands for a newcomer: `make demo` and `make test`. Both create .venv when missing.
 PYTHON ?= python3
-VENV   ?= .venv
+# one venv per interpreter: .venv for the default python3, .venv-python3.12 for PYTHON=python3.12
+VENV   ?= .venv$(if $(filter-out python3,$(PYTHON)),-$(notdir $(PYTHON)))
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.etv-installed
 
@@ -10,7 +11,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export AMENT_PREFIX_PATH ?= $(abspath $(VENV))
 export MPLBACKEND ?= Agg
 
-.PHONY: demo test lint install bench clean
+.PHONY: demo test smoke lint install bench clean
 
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -25,6 +26,13 @@ demo: $(STAMP)
 
 test: $(STAMP) lint
 	$(PY) -m pytest
+
+# A quick subset for a second interpreter (CI runs it on Python 3.12 when the machine has it):
+# every package's unit tests, the package graph, and one lockstep run through the ROS nodes.
+smoke: $(STAMP)
+	$(PY) -m pytest -q ros_ws/src/*/test etv_plant/test etv_reference/test etv_observer/test \
+		etv_controller/test tests/test_workspace.py::test_layers_have_no_cycles_and_keep_their_roles \
+		"tests/test_run.py::test_lockstep_is_bit_for_bit_reproducible_and_equals_the_pure_cores"
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
