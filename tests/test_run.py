@@ -175,3 +175,28 @@ def test_two_namespaced_loops_share_a_domain_without_crossing(tmp_path):
         cores = simulate(scenario, load_gains(tmp_path / ns / "gains.yaml"))
         for topic in contract.DATA_TOPICS:
             np.testing.assert_array_equal(bag.topics[topic].values, cores[topic], err_msg=topic)
+
+
+def test_bag_records_the_plant_parameters_the_run_used(tmp_path):
+    """A plant override in the scenario reaches the bag, and floors use it."""
+    import json
+
+    import yaml
+
+    from etv_bringup.scenario import SCENARIO_DIR
+    from etv_bringup.summary import bag_plant_params, edge_floor
+
+    doc = yaml.safe_load((SCENARIO_DIR / "paper.yaml").read_text())
+    doc["plant"]["Kt"] = 0.7 * load_scenario("paper").physical().Kt
+    path = tmp_path / "weak.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    scenario = load_scenario(str(path)).with_overrides(duration=0.2)
+    result = run(scenario, out=tmp_path / "bag", domain_id=next_domain_id(), progress=False)
+    bag = read_bag(result.bag)
+    recorded = json.loads(bag.custom_data["plant_params"])
+    assert recorded["Kt"] == pytest.approx(doc["plant"]["Kt"])
+    params = bag_plant_params(bag)
+    assert params.Kt == pytest.approx(doc["plant"]["Kt"])
+    weak = edge_floor(params, 0.1, 1.2)
+    nominal = edge_floor("dv-e5", 0.1, 1.2)
+    assert weak > nominal  # a weaker motor cannot move as fast

@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from etv_controller.pid import PIDController
-from etv_core.parameters import PhysicalParams, load_parameter_set
+from etv_core.parameters import PhysicalParams, as_parameter_set
 from etv_design.pid_design import design_pid
 
 TUNING_OMEGAS = (20.0, 40.0, 60.0, 80.0, 100.0, 150.0, 200.0, 300.0)
@@ -62,8 +62,7 @@ def tuning_run(
 
 def tune_omega(params="dv-e5", omegas=TUNING_OMEGAS, **kwargs) -> tuple[float, list[dict]]:
     """The ``omega`` of ``omegas`` with the least ITAE on :func:`tuning_run`, and the sweep."""
-    if isinstance(params, str):
-        params = load_parameter_set(params)
+    params = as_parameter_set(params)
     rows = [tuning_run(params, w, **kwargs) for w in omegas]
     best = min(rows, key=lambda r: r["itae"])
     return best["omega"], rows

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import os
 import signal
 import subprocess
@@ -105,6 +106,7 @@ def bag_custom_data(scenario: Scenario, mode: str) -> dict:
         "seed": str(scenario.seed),
         "mode": mode,
         "loop_rate_hz": str(float(scenario.rate_hz)),
+        "plant_params": json.dumps(dataclasses.asdict(scenario.plant_params())),
     }
     if "controller" in scenario.nodes:
         data["controller"] = str(

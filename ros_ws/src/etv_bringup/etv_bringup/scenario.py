@@ -31,7 +31,7 @@ from pathlib import Path
 import yaml
 
 from etv_core.errors import ParameterError
-from etv_core.parameters import PhysicalParams, load_parameter_set
+from etv_core.parameters import PhysicalParams, as_parameter_set
 
 SCENARIO_DIR = Path(__file__).parent / "scenarios"
 NODE_NAMES = {
@@ -84,13 +84,25 @@ class Scenario:
         return dataclasses.replace(self, **changes)
 
     def physical(self) -> PhysicalParams:
-        params = load_parameter_set(self.params)
+        """The named set, as loaded (no overrides)."""
+        params = as_parameter_set(self.params)
         if not isinstance(params, PhysicalParams):
             raise ParameterError(
                 f"scenario {self.name}: params {self.params!r} is not a "
                 "physical set the plant can simulate"
             )
         return params
+
+    def plant_params(self) -> PhysicalParams:
+        """What the plant really runs: the named set with the ``plant`` section's
+        overrides of its fields applied (recorded in the bag as ``plant_params``)."""
+        base = self.physical()
+        fields = {f.name for f in dataclasses.fields(base)}
+        overrides = {k: v for k, v in self.sections.get("plant", {}).items() if k in fields}
+        try:
+            return dataclasses.replace(base, **overrides)
+        except (TypeError, ValueError) as exc:
+            raise ParameterError(f"scenario {self.name}: plant: {exc}") from None
 
     @property
     def ticks(self) -> int:

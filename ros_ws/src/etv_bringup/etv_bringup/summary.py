@@ -9,14 +9,28 @@ from etv_bringup.bag_cli import _fmt, summary
 from etv_bringup.metrics import bag_metrics
 
 
-def edge_floor(params_name: str, before: float, after: float) -> float | None:
-    """Bang-bang minimum time for one reference edge, or None if it is not computable."""
+def bag_plant_params(bag):
+    """The plant parameters a bag's run really used: ``plant_params`` (JSON, overrides
+    included) when the recorder wrote them, else the named set of ``params``."""
+    import json
+
+    from etv_core.parameters import as_parameter_set, params_from_mapping
+
+    recorded = bag.custom_data.get("plant_params")
+    if recorded:
+        return params_from_mapping(json.loads(recorded), f"{bag.path}: plant_params")
+    return as_parameter_set(bag.custom_data.get("params", "dv-e5"))
+
+
+def edge_floor(params, before: float, after: float) -> float | None:
+    """Bang-bang minimum time for one reference edge (``params``: a set or its name), or
+    None if it is not computable."""
     from etv_core.errors import ParameterError
-    from etv_core.parameters import PhysicalParams, load_parameter_set
+    from etv_core.parameters import PhysicalParams, as_parameter_set
     from etv_plant.min_time import min_move_time
 
     try:
-        params = load_parameter_set(params_name)
+        params = as_parameter_set(params)
         if not isinstance(params, PhysicalParams):
             return None
         return min_move_time(params, before, after)
@@ -28,7 +42,7 @@ def summarise(bag_dir, plots: bool = True) -> str:
     """Text summary of a recorded run; writes ``<bag>/plots/*.png`` when ``plots``."""
     bag = read_bag(bag_dir)
     m = bag_metrics(bag)
-    params = bag.custom_data.get("params", "dv-e5")
+    params = bag_plant_params(bag)
     lines = [f"metrics of {bag_dir} (angle: {m['angle_topic']}):"]
     lines += [f"  {label:<32}{_fmt(value, unit)}" for label, value, unit in summary(m)]
     if m["edges"]:

@@ -18,7 +18,7 @@ import numpy as np
 import yaml
 
 from etv_core.errors import ParameterError
-from etv_core.parameters import ReducedParams, load_parameter_set
+from etv_core.parameters import ReducedParams, as_parameter_set
 from etv_core.ts_model import MEMBERSHIPS, VARIANTS, Membership
 
 FORMAT_VERSION = 1
@@ -67,7 +67,7 @@ class Gains:
 
     def reduced_params(self) -> ReducedParams:
         """The reduced coefficients of the parameter set the gains were designed for."""
-        return load_parameter_set(self.params).reduced()
+        return as_parameter_set(self.params).reduced()
 
 
 _MATRICES = {  # field -> (section, key, shape from (r, n, m, p))

@@ -14,6 +14,7 @@ can load them with ``--ros-args --params-file``.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import MISSING, asdict, dataclass, fields
 from pathlib import Path
@@ -218,3 +219,19 @@ def _is_required(cls, name: str) -> bool:
 def as_dict(params) -> dict:
     """Plain mapping of a parameter set (for params files and reports)."""
     return asdict(params)
+
+
+def as_parameter_set(params) -> PhysicalParams | ReducedParams:
+    """The one way a set is obtained from what a caller holds: a set is returned as is, a
+    name or path (``str`` or ``Path``) is loaded once and cached. ``ParameterError``
+    for anything else."""
+    if isinstance(params, (PhysicalParams, ReducedParams)):
+        return params
+    if isinstance(params, (str, Path)):
+        return _load_cached(str(params))
+    raise ParameterError(f"params must be a parameter set or its name, got {params!r}")
+
+
+@functools.lru_cache(maxsize=32)
+def _load_cached(name_or_path: str) -> PhysicalParams | ReducedParams:
+    return load_parameter_set(name_or_path)

@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from etv_core.errors import ParameterError
-from etv_core.parameters import PhysicalParams, ReducedParams, load_parameter_set
+from etv_core.parameters import as_parameter_set
 
 DEFAULT_OMEGA = 150.0
 """Triple closed-loop pole [rad/s]: the decay rate every method of the comparison is
@@ -98,11 +98,7 @@ def design_pid(
     weight: float | None = None,
 ) -> PIDDesign:
     """Pole placement of a triple pole at ``-omega`` on the reduced model of ``params``."""
-    if isinstance(params, str):
-        params = load_parameter_set(params)
-    if not isinstance(params, (PhysicalParams, ReducedParams)):
-        raise ParameterError(f"params must be a parameter set or its name, got {params!r}")
-    p = params.reduced()
+    p = as_parameter_set(params).reduced()
     if not (isinstance(omega, (int, float)) and math.isfinite(omega)):
         raise ParameterError(f"omega must be a finite number, got {omega!r}")
     if 3.0 * omega <= -p.av:

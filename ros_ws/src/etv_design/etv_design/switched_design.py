@@ -54,7 +54,7 @@ import numpy as np
 from scipy.linalg import block_diag
 
 from etv_core.errors import DesignError, ParameterError, RankConditionError
-from etv_core.parameters import PhysicalParams, ReducedParams, load_parameter_set
+from etv_core.parameters import PhysicalParams, ReducedParams, as_parameter_set
 from etv_core.ts_model import DEFAULT_D
 from etv_design.lmi import (
     DEFAULT_MARGIN,
@@ -104,11 +104,7 @@ RANK_RTOL = 1e-9
 
 
 def _reduced(params) -> ReducedParams:
-    if isinstance(params, str):
-        params = load_parameter_set(params)
-    if not isinstance(params, (PhysicalParams, ReducedParams)):
-        raise ParameterError(f"params must be a parameter set or its name, got {params!r}")
-    return params.reduced()
+    return as_parameter_set(params).reduced()
 
 
 def effective_spring_accel(a21: float, lam: float, width: float) -> float:

@@ -14,7 +14,7 @@ import numpy as np
 
 from etv_core import contract
 from etv_core.gains_format import Gains
-from etv_core.parameters import PhysicalParams, ReducedParams, load_parameter_set
+from etv_core.parameters import PhysicalParams, ReducedParams, as_parameter_set
 from etv_core.ts_model import DEFAULT_D, DEFAULT_REGION, Membership, TSModel, build_ts_model
 from etv_design.lmi import DEFAULT_MARGIN, fmt_eigs, fmt_matrix
 from etv_design.nuio_design import NUIODesign, design_nuio
@@ -192,7 +192,7 @@ def design(
     """
     if isinstance(params, (str, Path)):
         params_name = params_name or str(params)
-        params = load_parameter_set(str(params))
+    params = as_parameter_set(params)
     model = build_ts_model(params, variant, D=D, membership=membership)
     pdc = design_pdc(model, alpha=alpha, region=region, u_max=u_max, radius=radius, margin=margin)
     nuio = design_nuio(model, beta=beta, radius=obs_radius, region=region, margin=margin)
