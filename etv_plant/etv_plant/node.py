@@ -132,7 +132,14 @@ class PlantNode(Node):
         self._watchdog_timeout = self.get_parameter("watchdog_timeout").value
         self.add_on_set_parameters_callback(self._on_watchdog_set)
         theta = self.physical.theta0 if theta_init is None else float(theta_init)
-        self.declare_parameter("theta_init", theta)
+        self.declare_parameter(
+            "theta_init",
+            theta,
+            ParameterDescriptor(
+                description="plate angle at start [rad] (default: the limp-home angle theta0)",
+                read_only=True,
+            ),
+        )
         self.plant = ThrottlePlant(
             self.physical,
             self.disturbances,

@@ -23,6 +23,7 @@ from pathlib import Path
 from etv_bag.bag_reader import BagReadError, read_bag
 from etv_bringup.metrics import MetricsError, aligned_signals, bag_metrics, sample_period
 from etv_core import contract
+from etv_core.text import plain
 
 
 def _warn_truncated(bag) -> None:
@@ -295,7 +296,7 @@ def _add_time_base(p: argparse.ArgumentParser) -> None:
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="etv-bag",
-        description=__doc__.splitlines()[0],
+        description=plain(__doc__.splitlines()[0]),
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog="\n".join(__doc__.splitlines()[2:9]),
     )

@@ -1,7 +1,8 @@
 """``etv-demo`` (``make demo``): the paper's closed-loop scenario, recorded and summarised.
 
-Runs ``etv-run --scenario paper --mode lockstep`` into ``bags/paper-<time>``,
-prints the metrics and writes the plots next to the bag.
+Runs ``etv-run --scenario paper --mode lockstep`` into
+``bags/paper-lockstep-<YYYYmmdd-HHMMSS>/``, prints the metrics and writes the plots
+into the bag's ``plots/`` folder.
 """
 
 from __future__ import annotations
@@ -9,12 +10,13 @@ from __future__ import annotations
 import sys
 
 from etv_bringup.run import main as run_main
+from etv_core.text import plain
 
 
 def main(argv: list[str] | None = None) -> int:
     args = list(sys.argv[1:] if argv is None else argv)
     if any(a in ("-h", "--help") for a in args):
-        print(__doc__.strip())
+        print(plain(__doc__).strip())
         print("\nAny etv-run option may follow, e.g. etv-demo --seed 2 (etv-run --help).")
         return 0
     return run_main(["--scenario", "paper", "--mode", "lockstep"] + args)

@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from etv_core import contract
+from etv_core.text import plain
 
 STRATEGIES = ("ts-pdc", "switched-uio", "pid")
 LABELS = {
@@ -1045,7 +1046,9 @@ def generate(
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
-        prog="etv-report", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+        prog="etv-report",
+        description=plain(__doc__),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--scenario", default="paper", help="scenario name or file (default paper)")
     p.add_argument("--duration", type=float, help="override the scenario's duration [s]")

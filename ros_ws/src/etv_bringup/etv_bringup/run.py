@@ -23,6 +23,7 @@ from pathlib import Path
 import yaml
 
 from etv_bringup.scenario import Scenario, describe_scenarios, load_scenario
+from etv_core.text import plain
 from etv_ros.env import prepare_ros_env
 
 ENTRY_POINTS = {
@@ -558,7 +559,7 @@ def default_out(scenario: Scenario, mode: str) -> Path:
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="etv-run",
-        description=__doc__,
+        description=plain(__doc__),
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog="scenarios (name, or a path to a scenario YAML file):\n"
         + describe_scenarios()

@@ -67,22 +67,63 @@ def node_main(
     make_node: Callable,
     argv: list[str] | None = None,
 ) -> int:
-    """``main()`` of a node entry point: ``--help`` explains and lists the parameters,
-    anything else goes to :func:`run_node` (``--ros-args ...`` included)."""
+    """``main()`` of a node entry point: ``--help`` explains and lists the parameters
+    (with default, range and description, read from the node itself), anything else
+    goes to :func:`run_node` (``--ros-args ...`` included)."""
     import argparse
+
+    from etv_core.text import plain
 
     argv = sys.argv if argv is None else argv
     parser = argparse.ArgumentParser(
         prog=prog,
-        description=description,
+        description=plain(description),
         formatter_class=argparse.RawDescriptionHelpFormatter,
-        epilog="parameters (--ros-args -p NAME:=VALUE or --params-file FILE): "
-        + ", ".join(parameters),
+        epilog="parameters (--ros-args -p NAME:=VALUE or --params-file FILE):\n"
+        + parameter_help(make_node, parameters),
     )
     if any(a in ("-h", "--help") for a in argv[1:]):
         parser.print_help()
         return 0
     return run_node(lambda rest: (parser.parse_args(rest), make_node())[1], argv)
+
+
+def parameter_help(make_node: Callable, names: list[str]) -> str:
+    """One line per parameter: name, default, range and description, as the node
+    declares them (built once in a private context with discovery off)."""
+    import os
+
+    import rclpy
+    from rclpy.context import Context
+
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "OFF"  # --help talks to nobody
+    ctx = Context()
+    rclpy.init(args=["help", "--ros-args", "--log-level", "fatal"], context=ctx)
+    node = None
+    try:
+        node = make_node(context=ctx)
+        known = [n for n in names if node.has_parameter(n)]
+        descriptors = node.describe_parameters(known)
+        width = max((len(n) for n in known), default=0)
+        lines = []
+        for name, d in zip(known, descriptors):
+            value = node.get_parameter(name).value
+            rng = ""
+            if d.floating_point_range:
+                r = d.floating_point_range[0]
+                rng = f" in [{r.from_value:g}, {r.to_value:g}]"
+            elif d.integer_range:
+                r = d.integer_range[0]
+                rng = f" in [{r.from_value}, {r.to_value}]"
+            ro = ", read-only" if d.read_only else ""
+            lines.append(f"  {name:<{width}}  {value!r}{rng}{ro}: {d.description}")
+        return "\n".join(lines)
+    except Exception as exc:  # the help must not fail on a node that cannot start
+        return "  " + ", ".join(names) + f"\n  (defaults unavailable: {exc})"
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
 
 
 def make_executor(context=None):
