@@ -87,8 +87,8 @@ def declared(name: str) -> tuple[set[str], set[str]]:
     """(exec_depend, test_depend) of package ``name``'s package.xml."""
     tree = ElementTree.parse(PACKAGES[name] / "package.xml")
     return (
-        {e.text for e in tree.iterfind("exec_depend")},
-        {e.text for e in tree.iterfind("test_depend")},
+        {str(e.text) for e in tree.iterfind("exec_depend")},
+        {str(e.text) for e in tree.iterfind("test_depend")},
     )
 
 

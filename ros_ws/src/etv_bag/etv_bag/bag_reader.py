@@ -75,7 +75,8 @@ class Bag:
 
     @property
     def duration_ns(self) -> int:
-        return (self.end_ns - self.start_ns) if self.message_count else 0
+        start, end = self.start_ns, self.end_ns
+        return end - start if start is not None and end is not None else 0
 
     namespace: str = "/"  # the loop's namespace (custom_data), if it ran in one
 

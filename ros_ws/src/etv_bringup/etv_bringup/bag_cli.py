@@ -50,10 +50,11 @@ def _stamp(ns: int) -> str:
 def _size(n: float) -> str:
     if n < 1024:
         return f"{int(n)} B"
-    for unit in ("KiB", "MiB", "GiB"):
+    for unit in ("KiB", "MiB"):
         n /= 1024
-        if n < 1024 or unit == "GiB":
+        if n < 1024:
             return f"{n:.1f} {unit}"
+    return f"{n / 1024:.1f} GiB"
 
 
 def cmd_info(args) -> int:

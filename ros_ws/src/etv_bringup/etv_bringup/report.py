@@ -594,13 +594,13 @@ def head_to_head(ms: dict[str, Measured]) -> list[dict]:
         known = {
             k: v for k, v in vals.items() if k in ranked and v is not None and math.isfinite(v)
         }
-        best = min(known, key=known.get) if known else None
+        best = min(known, key=lambda k: known[k]) if known else None
         ts = known.get("ts-pdc")
         others = {k: v for k, v in known.items() if k != "ts-pdc"}
         if ts is None or not others:
             outcome = "-"
         else:
-            rival = min(others, key=others.get)
+            rival = min(others, key=lambda k: others[k])
             rv = others[rival]
             tie = abs(ts - rv) <= 0.05 * max(abs(ts), abs(rv), 1e-12)
             if tie:

@@ -27,6 +27,7 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import yaml
 
@@ -80,7 +81,9 @@ class Scenario:
             )
 
     def with_overrides(self, duration: float | None = None, seed: int | None = None) -> Scenario:
-        changes = {k: v for k, v in (("duration", duration), ("seed", seed)) if v is not None}
+        changes: dict[str, Any] = {
+            k: v for k, v in (("duration", duration), ("seed", seed)) if v is not None
+        }
         return dataclasses.replace(self, **changes)
 
     def physical(self) -> PhysicalParams:

@@ -282,7 +282,7 @@ def design_nuio(
     X2 = Si @ Xt.value @ Si
     X2 = 0.5 * (X2 + X2.T)
     SX2 = S @ X2
-    Y = np.linalg.solve(SX2, Yb.value) if has_y else np.zeros((n, p))
+    Y = np.linalg.solve(SX2, Yb.value) if Yb is not None else np.zeros((n, p))
     E = U + Y @ V
     IEC = np.eye(n) + E @ C
     K = np.array([np.linalg.solve(SX2, Kb[group[i]].value) for i in range(model.rules)])

@@ -273,14 +273,15 @@ def design_pdc(
     X = 0.5 * (X + X.T)
     K = np.array([Ms[group[i]].value @ S @ np.linalg.inv(X) for i in range(model.rules)])
     peak = float(max(math.sqrt(max(np.linalg.eigvalsh(k @ X @ k.T).max(), 0.0)) for k in K))
-    if u_max is not None and peak > u_max:
+    if isinstance(u_max, (int, float)) and peak > u_max:
         raise DesignError(
             f"peak-voltage bound: the smallest peak |K x| on an invariant ellipsoid holding "
             f"the state box |x| <= {[round(v, 4) for v in region]} at decay rate "
             f"alpha={alpha:g} is {peak:.3g} V > u_max = {u_max:.3g} V "
             f"(lower alpha, shrink the region or raise u_max)"
         )
-    cert = verify_pdc(model, K, X, alpha, region, u_max, radius, margin)
+    bound = None if u_max is None else float(u_max)  # "auto" was resolved above
+    cert = verify_pdc(model, K, X, alpha, region, bound, radius, margin)
     if not cert.passed:
         raise DesignError(cert.failure_message("PDC"))
     A_cl = [model.A[i] - model.B[i] @ K[i] for i in range(model.rules)]

@@ -138,7 +138,7 @@ class SwitchedModel:
     B: np.ndarray  # (2, 1)
     C: np.ndarray  # (1, 2)
     E: np.ndarray  # (2, 1)
-    a21: tuple[float, float]
+    a21: tuple[float, ...]  # one per mode
     widths: tuple[float, float]
     av: float
     b: float

@@ -12,9 +12,10 @@ from __future__ import annotations
 
 import os
 import sys
+from collections.abc import MutableMapping
 
 
-def prepare_ros_env(environ: dict | None = None) -> dict:
+def prepare_ros_env(environ: MutableMapping[str, str] | None = None) -> MutableMapping[str, str]:
     """Set the defaults in ``environ`` (``os.environ`` by default) and return it."""
     env = os.environ if environ is None else environ
     if not env.get("ROS_AUTOMATIC_DISCOVERY_RANGE"):

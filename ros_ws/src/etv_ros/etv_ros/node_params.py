@@ -55,14 +55,18 @@ class DataclassParams:
                 read_only=spec.read_only,
                 dynamic_typing=isinstance(default, float),
             )
-            if spec.lo is not None and isinstance(default, float):
+            lo, hi = spec.lo, spec.hi
+            if lo is not None and hi is not None and isinstance(default, float):
                 desc.floating_point_range = [
-                    FloatingPointRange(from_value=float(spec.lo), to_value=float(spec.hi), step=0.0)
+                    FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)
                 ]
-            elif spec.lo is not None and isinstance(default, int) and not isinstance(default, bool):
-                desc.integer_range = [
-                    IntegerRange(from_value=int(spec.lo), to_value=int(spec.hi), step=1)
-                ]
+            elif (
+                lo is not None
+                and hi is not None
+                and isinstance(default, int)
+                and not isinstance(default, bool)
+            ):
+                desc.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
             node.declare_parameter(prefix + f.name, default, desc)
         self.value = self._build(
             {f.name: node.get_parameter(prefix + f.name).value for f in dataclasses.fields(initial)}
