@@ -79,10 +79,12 @@ def node_main(
         prog=prog,
         description=plain(description),
         formatter_class=argparse.RawDescriptionHelpFormatter,
-        epilog="parameters (--ros-args -p NAME:=VALUE or --params-file FILE):\n"
-        + parameter_help(make_node, parameters),
     )
     if any(a in ("-h", "--help") for a in argv[1:]):
+        # only here: building the node for its defaults turns discovery off in this process
+        parser.epilog = "parameters (--ros-args -p NAME:=VALUE or --params-file FILE):\n" + (
+            parameter_help(make_node, parameters)
+        )
         parser.print_help()
         return 0
     return run_node(lambda rest: (parser.parse_args(rest), make_node())[1], argv)
