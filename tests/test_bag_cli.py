@@ -151,7 +151,7 @@ def test_metrics_text_and_detected_perturbation(bags, capsys):
     assert rec["source"] == "detected" and rec["time"] == pytest.approx(T_PERTURB, abs=0.02)
 
 
-def test_plot_writes_the_six_figures(bags, tmp_path, capsys):
+def test_plot_writes_the_seven_figures(bags, tmp_path, capsys):
     code, out, _ = _run(capsys, "plot", bags[0], "--out", tmp_path / "png")
     assert code == 0
     names = sorted(Path(p).name for p in out.split())
@@ -162,9 +162,35 @@ def test_plot_writes_the_six_figures(bags, tmp_path, capsys):
         "fig6_voltage.png",
         "fig7_velocity.png",
         "fig8_perturbation.png",
+        "fig9_observer_error.png",
     ]
     for name in names:
         assert (tmp_path / "png" / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_plot_of_two_bags_overlays_them(bags, tmp_path, capsys):
+    code, out, _ = _run(capsys, "plot", bags[0], bags[1], "--out", tmp_path / "ov")
+    assert code == 0
+    assert sorted(Path(p).name for p in out.split()) == [
+        "compare_angle.png",
+        "compare_tracking_error.png",
+        "compare_voltage.png",
+    ]
+
+
+def test_plot_marks_come_from_the_metrics(bags):
+    from etv_bag.bag_reader import read_bag
+    from etv_bringup.metrics import bag_metrics
+    from etv_bringup.plots import _segments, run_line
+
+    bag = read_bag(bags[0])
+    m = bag_metrics(bag)
+    segs = _segments(m, SECONDS)
+    assert [round(e["time"], 6) for e, _, _ in segs] == [0.5, 2.5]
+    # the second segment ends at the perturbation, as the metrics' does
+    assert [end for _, end, _ in segs] == [2.5, pytest.approx(T_PERTURB, abs=0.02)]
+    assert [hw for _, _, hw in segs] == [pytest.approx(0.02 * math.pi / 2)] * 2
+    assert run_line(bag).startswith(f"run {Path(bags[0]).name} | controller ")
 
 
 def test_export_csv(bags, tmp_path, capsys):

@@ -3,7 +3,8 @@
     etv-bag info BAG                  topics, types, counts, rates, duration (as ros2 bag info)
     etv-bag metrics BAG [--json]      settling, overshoot, steady-state error, IAE/ISE, voltage,
                                       observer error, perturbation recovery, loss, loop timing
-    etv-bag plot BAG [--out DIR]      PNG figures after the paper's figures 3-8
+    etv-bag plot BAG [--out DIR]      PNG figures after the paper's figures 3-8, observer error
+    etv-bag plot BAG1 BAG2 [...]      the runs overlaid (angle, tracking error, voltage)
     etv-bag export BAG --csv DIR      one CSV per topic plus signals.csv on one time axis
     etv-bag compare BAG1 BAG2         metrics side by side and overlaid plots
 
@@ -175,12 +176,33 @@ def _default_out(bag_path: str, suffix: str) -> Path:
     return base.parent / f"{base.name}_{suffix}"
 
 
-def cmd_plot(args) -> int:
-    bag = _load(args.bag)
-    out = Path(args.out) if args.out else _default_out(args.bag, "plots")
-    from etv_bringup.plots import plot_bag
+def _labels(paths: list[str]) -> list[str]:
+    names = [Path(p).resolve().name for p in paths]
+    if len(set(names)) < len(names):
+        return [f"{chr(65 + i)}: {n}" for i, n in enumerate(names)]
+    return names
 
-    for path in plot_bag(bag, out, base=args.time_base, perturbation_time=args.perturbation_time):
+
+def cmd_plot(args) -> int:
+    bags = [_load(path) for path in args.bag]
+    if len(bags) == 1:
+        out = Path(args.out) if args.out else _default_out(args.bag[0], "plots")
+        from etv_bringup.plots import plot_bag
+
+        paths = plot_bag(
+            bags[0],
+            out,
+            base=args.time_base,
+            perturbation_time=args.perturbation_time,
+            band=args.band,
+        )
+    else:
+        names = "_vs_".join(Path(p).resolve().name for p in args.bag[1:])
+        out = Path(args.out) if args.out else _default_out(args.bag[0], f"vs_{names}")
+        from etv_bringup.plots import plot_compare
+
+        paths = plot_compare(bags, _labels(args.bag), out, base=args.time_base)
+    for path in paths:
         print(path)
     return 0
 
@@ -246,9 +268,7 @@ def cmd_export(args) -> int:
 def cmd_compare(args) -> int:
     bag_a, ma = _metrics(args, args.bag1)
     bag_b, mb = _metrics(args, args.bag2)
-    la, lb = Path(args.bag1).name, Path(args.bag2).name
-    if la == lb:
-        la, lb = f"A: {la}", f"B: {lb}"
+    la, lb = _labels([args.bag1, args.bag2])
     if args.json:
         print(json.dumps({"a": ma, "b": mb}, indent=2))
     else:
@@ -297,7 +317,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="etv-bag",
         description=__doc__.splitlines()[0],
         formatter_class=argparse.RawDescriptionHelpFormatter,
-        epilog="\n".join(__doc__.splitlines()[2:9]),
+        epilog="\n".join(__doc__.splitlines()[2:10]),
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     p = sub.add_parser("info", help="topics, types, counts, rates, duration")
@@ -308,11 +328,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print JSON")
     _add_metric_options(p)
     p.set_defaults(func=cmd_metrics)
-    p = sub.add_parser("plot", help="PNG figures (paper's figures 3-8)")
-    p.add_argument("bag", metavar="BAG")
-    p.add_argument("--out", metavar="DIR", help="output directory (default: <BAG>_plots)")
-    p.add_argument("--perturbation-time", type=float, default=None, metavar="S")
-    _add_time_base(p)
+    p = sub.add_parser(
+        "plot",
+        help="PNG figures (paper's figures 3-8, observer error); with several bags, overlays",
+    )
+    p.add_argument("bag", metavar="BAG", nargs="+", help="one bag, or several to overlay")
+    p.add_argument(
+        "--out",
+        metavar="DIR",
+        help="output directory (default: <BAG>_plots, or <BAG1>_vs_<BAG2> for an overlay)",
+    )
+    _add_metric_options(p)
     p.set_defaults(func=cmd_plot)
     p = sub.add_parser("export", help="CSV files")
     p.add_argument("bag", metavar="BAG")

@@ -74,6 +74,11 @@ def find_edges(ref, min_step: float | None = None) -> np.ndarray:
     return np.flatnonzero(np.abs(np.diff(ref)) > threshold) + 1
 
 
+def settling_band(step: float, band: float = 0.02) -> float:
+    """Half-width [rad] of the settling band around the new reference after an edge of ``step``."""
+    return band * abs(step)
+
+
 def step_response(
     t, y, t_edge: float, before: float, after: float, band: float = 0.02
 ) -> EdgeResponse:
@@ -88,7 +93,7 @@ def step_response(
     step = after - before
     if step == 0.0:
         raise MetricsError("a step response needs a non-zero step")
-    outside = np.abs(y - after) > band * abs(step)
+    outside = np.abs(y - after) > settling_band(step, band)
     if not outside.any():
         settling = float(t[0] - t_edge)
     elif outside[-1]:

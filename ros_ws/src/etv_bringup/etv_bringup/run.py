@@ -110,6 +110,10 @@ def bag_custom_data(scenario: Scenario, mode: str) -> dict:
         data["controller"] = str(
             scenario.sections.get("controller", {}).get("strategy", "tracking")
         )
+    from etv_plant.plant import Disturbances
+
+    direction = plant.get("disturbance.d_direction", Disturbances().d_direction)
+    data["d_direction"] = ",".join(str(float(v)) for v in direction)  # D of d(t), for plots
     if plant.get("disturbance.step_amplitude", 0.0):
         data["perturbation_time"] = str(float(plant.get("disturbance.step_time", 6.0)))
     return data
