@@ -152,6 +152,7 @@ def test_log_time_is_sim_time(ros_context, tmp_path):
     assert (angle.publish_time >= wall_before).all()  # source timestamp: system clock
     assert bag.custom_data["log_time_clock"] == "ros_time_sim"
     assert bag.topics[contract.CLOCK_TOPIC].messages[0].clock.sec == 5
+    assert bag.topics[contract.CLOCK_TOPIC].log_time.tolist() == [sim_ns]  # the time it carries
     meta = {
         t["topic_metadata"]["name"]: t["topic_metadata"]
         for t in bag.metadata["topics_with_message_count"]

@@ -50,6 +50,31 @@ def test_lockstep_is_bit_for_bit_reproducible_and_equals_the_pure_cores(tmp_path
     # the plate really moved towards pi/2 from limp-home
     assert va[contract.TRUTH_ANGLE][-1] == pytest.approx(np.pi / 2, abs=0.03)
     assert a.recorded[contract.VOLTAGE] == 600
+    _check_clock(a.bag, b.bag, 600)
+
+
+def _check_clock(bag_a, bag_b, ticks: int) -> None:
+    """Lockstep bags hold /clock, tick k at k ms in the message and as its log time, equal in
+    reruns and read by rosbags and mcap-ros2-support; the wall-clock start is in metadata."""
+    from mcap_ros2.reader import read_ros2_messages
+    from rosbags.highlevel import AnyReader
+
+    ca, cb = (read_bag(b).topics[contract.CLOCK_TOPIC] for b in (bag_a, bag_b))
+    expected = np.arange(ticks, dtype=np.int64) * 1_000_000
+    np.testing.assert_array_equal(ca.log_time, expected)
+    np.testing.assert_array_equal(cb.log_time, expected)
+    carried = [m.clock.sec * 1_000_000_000 + m.clock.nanosec for m in ca.messages]
+    assert carried == expected.tolist()
+    with AnyReader([Path(bag_a)]) as reader:
+        conns = [c for c in reader.connections if c.topic == contract.CLOCK_TOPIC]
+        msgs = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages(conns)]
+    assert [m.clock.nanosec for m in msgs[:3]] == [0, 1_000_000, 2_000_000]
+    assert len(msgs) == ticks
+    mcap_file = next(Path(bag_a).glob("*.mcap"))
+    clocks = [m for m in read_ros2_messages(str(mcap_file), topics=[contract.CLOCK_TOPIC])]
+    assert len(clocks) == ticks and clocks[-1].log_time_ns == expected[-1]
+    wall = int(read_bag(bag_a).custom_data["wall_clock_start_ns"])
+    assert wall < int(read_bag(bag_b).custom_data["wall_clock_start_ns"])
 
 
 def test_other_seed_changes_the_disturbance(tmp_path):
@@ -115,7 +140,10 @@ def test_many_processes(tmp_path, mode):
     if mode == "lockstep":
         assert all(len(bag.topics[t].values) == 1000 for t in contract.DATA_TOPICS)
         assert angle[-1] == pytest.approx(np.pi / 2, abs=0.05)
+        clock = bag.topics[contract.CLOCK_TOPIC].log_time
+        np.testing.assert_array_equal(clock, np.arange(1000, dtype=np.int64) * 1_000_000)
     else:
+        assert contract.CLOCK_TOPIC not in bag.topics  # realtime: no simulated time
         # each process starts its own clock, so the PWM edges fall anywhere in the window:
         # compare with the recorded reference, held at the angle's receive times
         assert _median_tracking_error(bag) < 0.01

@@ -8,6 +8,10 @@ contract QoS. Per message:
   the system (wall) clock. This is what rosbag2 records.
 * ``publish_time`` = the middleware's source timestamp: the publisher's system
   (wall) clock at ``publish()``, whatever ``use_sim_time`` says.
+* ``/clock`` (when recorded): ``log_time`` is the time the message carries, the
+  value the node clock takes from it (taken from the node clock, it would be the
+  previous or this tick depending on which of this node's two ``/clock``
+  subscriptions is served first: reruns would differ).
 
 The bag's ``custom_data`` names both clocks (``log_time_clock``: ``ros_time_sim``
 or ``system``; ``publish_time_clock``: ``system``) and, at close, the messages
@@ -24,6 +28,7 @@ import argparse
 import importlib
 import inspect
 import json
+import struct
 import sys
 import time
 from collections.abc import Mapping
@@ -72,6 +77,13 @@ def offered_qos(profile) -> list[dict]:
             profile.durability.name.lower(),
         )
     ]
+
+
+def clock_time_ns(data: bytes) -> int:
+    """The time [ns] a CDR-serialised ``rosgraph_msgs/Clock`` carries (int32 sec, uint32 nanosec
+    after the 4-byte encapsulation header, whose second byte is 1 for little endian)."""
+    sec, nanosec = struct.unpack_from("<iI" if data[1] == 1 else ">iI", data, 4)
+    return sec * 1_000_000_000 + nanosec
 
 
 MATCHED_STATUS = "etv_recorder/matched"
@@ -182,9 +194,11 @@ class Recorder(Node):
         add = self._writer.add_message
         now = self._now
         track = topic in self._single_publisher
+        sim = self.get_parameter("use_sim_time").value
+        carried = clock_time_ns if sim and topic == contract.CLOCK_TOPIC else None
 
         def record(data: bytes, info: dict) -> None:
-            add(topic, data, now(), info["source_timestamp"])
+            add(topic, data, now() if carried is None else carried(data), info["source_timestamp"])
             if track:
                 seq = info.get("publication_sequence_number")
                 if seq is not None:

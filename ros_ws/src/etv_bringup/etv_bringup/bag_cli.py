@@ -75,6 +75,8 @@ def cmd_info(args) -> int:
         ("Log time clock", custom.get("log_time_clock", "unknown")),
         ("Publish clock", custom.get("publish_time_clock", "unknown")),
     ]
+    if "wall_clock_start" in custom:
+        lines.append(("Wall clock start", custom["wall_clock_start"]))
     for key, value in lines:
         print(f"{key + ':':<19}{value}")
     prefix = "Topic information: "

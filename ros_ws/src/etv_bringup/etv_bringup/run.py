@@ -97,9 +97,14 @@ def with_controller(scenario: Scenario, controller: str) -> Scenario:
 
 
 def bag_custom_data(scenario: Scenario, mode: str) -> dict:
-    """What the bag records about the run (``custom_data`` in metadata.yaml)."""
+    """What the bag records about the run (``custom_data`` in metadata.yaml); a lockstep
+    bag's times are simulated, so the wall-clock start of the run is recorded here."""
     plant = scenario.node_parameters()["etv_plant"]
+    wall = time.time_ns()
     data = {
+        "wall_clock_start": time.strftime("%Y-%m-%dT%H:%M:%S", time.gmtime(wall // 10**9))
+        + f".{wall % 10**9:09d}Z",
+        "wall_clock_start_ns": str(wall),
         "scenario": scenario.name,
         "params": scenario.params,
         "seed": str(scenario.seed),
@@ -209,6 +214,7 @@ def run_in_process(
     from rclpy.context import Context
 
     from etv_bag.recorder_node import Recorder
+    from etv_core import contract
     from etv_ros.clock_master import ClockMaster
     from etv_ros.entry import make_executor
 
@@ -230,6 +236,7 @@ def run_in_process(
         recorder = Recorder(
             str(out),
             context=ctx,
+            topics=recorded_topics(lockstep),
             use_sim_time=lockstep,
             custom_data=bag_custom_data(scenario, "lockstep" if lockstep else "realtime"),
         )
@@ -259,6 +266,8 @@ def run_in_process(
             ticks = None
         wall = time.monotonic() - t0
         published = _published_counts(nodes)
+        if lockstep:
+            published[contract.CLOCK_TOPIC] = master.published
         _drain(executor, recorder, published)
         show(scenario.duration if lockstep else wall, force=True)
         recorder.close()
@@ -277,6 +286,14 @@ def run_in_process(
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown(context=ctx)
+
+
+def recorded_topics(lockstep: bool) -> dict[str, str]:
+    """Topic -> type the recorder records: every contract topic, and ``/clock`` in lockstep
+    (the simulated time the data is stamped with, for tools that replay the bag)."""
+    from etv_core import contract
+
+    return {**contract.TOPIC_TYPES, **({contract.CLOCK_TOPIC: contract.CLOCK} if lockstep else {})}
 
 
 def _init(ctx, domain_id: int) -> None:
@@ -378,7 +395,7 @@ def run_processes(
         for key, value in bag_custom_data(scenario, "lockstep" if lockstep else "realtime").items():
             rec_cmd += ["--custom-data", f"{key}={value}"]
         if lockstep:
-            rec_cmd.append("--use-sim-time")
+            rec_cmd += ["--use-sim-time", "--clock"]
         recorder = subprocess.Popen(rec_cmd, env=env)
         procs.append(recorder)
         show = _Progress(scenario.duration, progress)
@@ -393,7 +410,7 @@ def run_processes(
             )
             executor.add_node(master)
             # each lockstep node: TickLoop + TimeSource on /clock; the recorder: TimeSource
-            matched = _RecorderMatched(master, _produced_topics(scenario))
+            matched = _RecorderMatched(master, [*_produced_topics(scenario), contract.CLOCK_TOPIC])
             while master.clock_subscribers() < 2 * n_nodes + 1 or not matched.all:
                 _check_alive(procs)
                 if time.monotonic() > deadline:
