@@ -101,7 +101,9 @@ class Recorder(Node):
 
     ``use_sim_time=None`` leaves the parameter to the ROS arguments.
     ``custom_data`` is added to the bag's custom_data (strings; e.g. the
-    bring-up's ``loop_rate_hz``, which ``etv-bag`` uses for lockstep time). Counts of
+    bring-up's ``loop_rate_hz``, which ``etv-bag`` uses for lockstep time). ``live``: a
+    :class:`etv_bag.live.LiveBridge` that gets every message after the bag (closed with
+    the recorder). Counts of
     recorded messages are in :attr:`counts` (also :meth:`recorded`); gaps seen
     in the publishers' sequence numbers on single-publisher topics (every data
     topic) are in :attr:`lost`.
@@ -118,7 +120,9 @@ class Recorder(Node):
         chunk_size: int = 128 * 1024,
         flush_period: float = 0.5,
         custom_data: Mapping[str, str] | None = None,
+        live=None,
     ):
+        self._live = live
         overrides = (
             [] if use_sim_time is None else [Parameter("use_sim_time", value=bool(use_sim_time))]
         )
@@ -191,7 +195,11 @@ class Recorder(Node):
         return lambda: cached[0]
 
     def _make_callback(self, topic: str, holder: list):
-        add = self._writer.add_message
+        add = (
+            self._writer.add_message
+            if self._live is None
+            else self._live.tee(self._writer.add_message)
+        )
         now = self._now
         track = topic in self._single_publisher
         sim = self.get_parameter("use_sim_time").value
@@ -258,6 +266,8 @@ class Recorder(Node):
                 {t: self.lost[t] for t in self.topics if t in self._single_publisher}
             )
             self._writer.close()
+            if self._live is not None:
+                self._live.close()
             if self.context.ok():
                 self.get_logger().info(f"bag {self.bag_dir} closed: {self.recorded()} messages")
 
@@ -304,6 +314,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="wall-clock seconds between flushes to disk (default: 0.5)",
     )
     parser.add_argument(
+        "--foxglove",
+        metavar="[HOST:]PORT",
+        help="also serve every recorded message live to Foxglove (WebSocket; host default "
+        "127.0.0.1)",
+    )
+    parser.add_argument(
         "--custom-data",
         action="append",
         default=[],
@@ -336,17 +352,32 @@ def main(argv: list[str] | None = None) -> int:
         **contract.TOPIC_TYPES,
         **({contract.CLOCK_TOPIC: contract.CLOCK} if opts.clock else {}),
     }
-    return run_node(
-        lambda _args: Recorder(
-            out,
-            topics=topics,
-            use_sim_time=True if opts.use_sim_time else None,
-            chunk_size=opts.chunk_size,
-            flush_period=opts.flush_period,
-            custom_data=custom,
-        ),
-        argv,
-    )
+    live = None
+    if opts.foxglove is not None:
+        from etv_bag.live import LiveBridge, LiveError, parse_address
+
+        try:
+            live = LiveBridge(topics, *parse_address(opts.foxglove))
+        except LiveError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+        print(f"etv-record: Foxglove live view on {live.url}", file=sys.stderr)
+    try:
+        return run_node(
+            lambda _args: Recorder(
+                out,
+                topics=topics,
+                use_sim_time=True if opts.use_sim_time else None,
+                chunk_size=opts.chunk_size,
+                flush_period=opts.flush_period,
+                custom_data=custom,
+                live=live,
+            ),
+            argv,
+        )
+    finally:
+        if live is not None:
+            live.close()
 
 
 if __name__ == "__main__":

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import yaml
 
+from etv_bag.live import DEFAULT_ADDRESS
 from etv_bringup.scenario import Scenario, describe_scenarios, load_scenario
 from etv_ros.env import prepare_ros_env
 
@@ -208,8 +209,9 @@ def run_in_process(
     domain_id: int,
     gains: Path | None,
     progress: bool = True,
+    live: tuple[str, int] | None = None,
 ) -> RunResult:
-    """All nodes in one process and one executor."""
+    """All nodes in one process and one executor; ``live``: serve Foxglove on (host, port)."""
     import rclpy
     from rclpy.context import Context
 
@@ -239,6 +241,7 @@ def run_in_process(
             topics=recorded_topics(lockstep),
             use_sim_time=lockstep,
             custom_data=bag_custom_data(scenario, "lockstep" if lockstep else "realtime"),
+            live=_live_bridge(live, recorded_topics(lockstep)),
         )
         nodes.append(recorder)
         executor = make_executor(ctx)
@@ -286,6 +289,17 @@ def run_in_process(
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown(context=ctx)
+
+
+def _live_bridge(live: tuple[str, int] | None, topics: dict[str, str]):
+    """The Foxglove live view on ``live`` = (host, port), or None."""
+    if live is None:
+        return None
+    from etv_bag.live import LiveBridge
+
+    bridge = LiveBridge(topics, *live)
+    print(f"etv-run: Foxglove live view on {bridge.url}", file=sys.stderr)
+    return bridge
 
 
 def recorded_topics(lockstep: bool) -> dict[str, str]:
@@ -362,8 +376,10 @@ def run_processes(
     domain_id: int,
     gains: Path | None,
     progress: bool = True,
+    live: tuple[str, int] | None = None,
 ) -> RunResult:
-    """Each node its own process; this process runs the clock master (lockstep)."""
+    """Each node its own process; this process runs the clock master (lockstep); the
+    recorder process serves Foxglove on ``live`` = (host, port)."""
     import rclpy
     from rclpy.context import Context
 
@@ -396,6 +412,10 @@ def run_processes(
             rec_cmd += ["--custom-data", f"{key}={value}"]
         if lockstep:
             rec_cmd += ["--use-sim-time", "--clock"]
+        if live is not None:
+            from etv_bag.live import format_address
+
+            rec_cmd += ["--foxglove", format_address(*live)]
         recorder = subprocess.Popen(rec_cmd, env=env)
         procs.append(recorder)
         show = _Progress(scenario.duration, progress)
@@ -588,6 +608,14 @@ def build_parser() -> argparse.ArgumentParser:
         default=int(os.environ.get("ROS_DOMAIN_ID", "0") or 0),
         help="ROS domain id (default $ROS_DOMAIN_ID or 0)",
     )
+    parser.add_argument(
+        "--foxglove",
+        nargs="?",
+        const=DEFAULT_ADDRESS,
+        metavar="[HOST:]PORT",
+        help="watch the run live in Foxglove: serve every recorded topic over Foxglove's "
+        "WebSocket protocol (default 127.0.0.1:8765; loopback unless you name a host)",
+    )
     parser.add_argument("--no-plots", action="store_true", help="do not write PNG figures")
     parser.add_argument("--quiet", action="store_true", help="no progress line")
     return parser
@@ -600,9 +628,14 @@ def run(
     out: Path | None = None,
     domain_id: int = 0,
     progress: bool = True,
+    foxglove: str | None = None,
 ) -> RunResult:
-    """Run ``scenario`` and record it to ``out``; the Python face of ``etv-run``."""
+    """Run ``scenario`` and record it to ``out``; the Python face of ``etv-run``.
+    ``foxglove``: ``[HOST:]PORT`` to serve the run live to Foxglove."""
     prepare_ros_env()
+    from etv_bag.live import parse_address
+
+    live = parse_address(foxglove) if foxglove is not None else None
     out = Path(out) if out is not None else default_out(scenario, mode)
     if out.exists() and any(out.iterdir()):
         raise FileExistsError(f"{out} exists and is not empty; choose another --out")
@@ -630,7 +663,7 @@ def run(
             shutil.rmtree(out, ignore_errors=True)
         raise
     runner = run_in_process if processes == "one" else run_processes
-    return runner(scenario, out, mode == "lockstep", domain_id, gains, progress)
+    return runner(scenario, out, mode == "lockstep", domain_id, gains, progress, live)
 
 
 def _interrupt(signum, frame):
@@ -657,7 +690,13 @@ def main(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
         result = run(
-            scenario, opts.mode, opts.processes, opts.out, opts.domain_id, progress=not opts.quiet
+            scenario,
+            opts.mode,
+            opts.processes,
+            opts.out,
+            opts.domain_id,
+            progress=not opts.quiet,
+            foxglove=opts.foxglove,
         )
     except KeyboardInterrupt:
         print("\netv-run: interrupted; the bag holds what was recorded until then", file=sys.stderr)
