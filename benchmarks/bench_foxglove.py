@@ -2,9 +2,17 @@
 
 Runs the paper scenario in lockstep (``etv-run`` in process, every node and the
 recorder) alternately without the live view and with it while a WebSocket client in
-another process (as Foxglove would be) is subscribed to every channel. Prints the
-speeds, the slowdown of the medians against the bound (<= 10 %), whether the bag of
-every live run holds every tick of every topic, and how many messages the client got.
+another process (as Foxglove would be) is subscribed to every channel. Prints, per run,
+the speed (simulated / wall seconds) and this process's CPU time per tick (every
+thread; the start-up CPU of a 0.1 s run after a warm-up taken off), and for live runs
+the CPU the live view itself took: the server's threads (read from /proc), the main
+thread's sends (timed around each batch) and the per-message queueing in the
+recorder's callback (timed on its own). On this shared machine the wall speed and
+even the CPU per tick of identical runs swing by tens of percent with the load, so
+the verdict compares that attributed cost with the CPU per tick without the live
+view (an upper bound of the wall slowdown: the server's threads may run on the other
+core); the medians of the whole-run figures are printed beside it. Also checked: the
+bag of every live run holds every tick of every topic; printed: what the client got.
 
 Run: .venv/bin/python benchmarks/bench_foxglove.py [--duration 10] [--repeats 3]
      [--processes one|many]
@@ -63,6 +71,70 @@ async def _client(port: int, timeout: float) -> dict:
     return counts
 
 
+class _Meter:
+    """CPU the live view takes: its server threads, its sends, its queueing per message."""
+
+    def __init__(self):
+        from etv_bag import live
+
+        self.live = live
+        self.server = self.sends = 0.0
+        self.tids: set[str] = set()  # the SDK's threads (its runtime may outlive one server)
+        init, flush, close = live.LiveBridge.__init__, live.LiveBridge.flush, live.LiveBridge.close
+        meter = self
+
+        def timed_init(bridge, *a, **kw):
+            before = set(os.listdir("/proc/self/task"))
+            init(bridge, *a, **kw)
+            meter.tids |= set(os.listdir("/proc/self/task")) - before
+            bridge._bench_cpu = meter.threads_cpu()
+
+        def timed_flush(bridge):
+            t0 = time.thread_time()
+            flush(bridge)
+            meter.sends += time.thread_time() - t0
+
+        def timed_close(bridge):
+            if not bridge.closed:
+                meter.server += meter.threads_cpu() - bridge._bench_cpu
+            close(bridge)
+
+        live.LiveBridge.__init__, live.LiveBridge.flush = timed_init, timed_flush
+        live.LiveBridge.close = timed_close
+
+    def queueing(self, n: int = 200_000) -> float:
+        """[s] per message the tee spends besides the bag write and the sends."""
+        from etv_core import contract
+
+        bridge = self.live.LiveBridge({contract.ANGLE: contract.FLOAT64}, port=0)
+        both = bridge.tee(lambda *_: None)
+        data = b"\x00\x01\x00\x00" + bytes(8)
+        sends = self.sends
+        t0 = time.thread_time()
+        for k in range(n):
+            both(contract.ANGLE, data, k, k)
+        spent = time.thread_time() - t0 - (self.sends - sends)
+        bridge.close()
+        self.server = self.sends = 0.0
+        return spent / n
+
+    def threads_cpu(self) -> float:
+        """[s] user + system CPU of the SDK's threads still alive."""
+        total = 0.0
+        for tid in self.tids:
+            try:
+                with open(f"/proc/self/task/{tid}/stat") as f:
+                    fields = f.read().rsplit(")", 1)[1].split()
+            except FileNotFoundError:
+                continue
+            total += (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+        return total
+
+    def take(self) -> float:
+        spent, self.server, self.sends = self.server + self.sends, 0.0, 0.0
+        return spent
+
+
 def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -90,10 +162,27 @@ def main(argv=None) -> int:
     from etv_core import contract
 
     scenario = load_scenario("paper").with_overrides(duration=args.duration)
+    meter = _Meter()
+    queueing = meter.queueing()
+    per_tick = len(contract.DATA_TOPICS) + 1 + 0.03  # + /clock, + about 30 /diagnostics per s
+    attributed = []
     tmp = Path(tempfile.mkdtemp(prefix="etv-bench-foxglove-"))
     speeds = {"off": [], "live": []}
+    cpu = {"off": [], "live": []}
     complete = True
     try:
+        for name in ("warm-up", "startup"):  # the second, imports done, is what a run adds
+            t0 = time.process_time()
+            run(
+                scenario.with_overrides(duration=0.1),
+                "lockstep",
+                args.processes,
+                tmp / name,
+                domain_id=args.domain_id,
+                progress=False,
+            )
+            startup = time.process_time() - t0
+        print(f"  start-up CPU (0.1 s run): {startup:.2f} s", flush=True)
         for i in range(args.repeats):
             for case in ("off", "live"):
                 client = port = None
@@ -105,6 +194,7 @@ def main(argv=None) -> int:
                         text=True,
                     )
                 out = tmp / f"{case}-{i}"
+                t0 = time.process_time()
                 result = run(
                     scenario,
                     "lockstep",
@@ -114,9 +204,15 @@ def main(argv=None) -> int:
                     progress=False,
                     foxglove=None if port is None else f"127.0.0.1:{port}",
                 )
+                cpu[case].append((time.process_time() - t0 - startup) / result.ticks)
                 speeds[case].append(result.speed)
-                line = f"  {case:>4}: {result.speed:.3f} x real time"
+                line = (
+                    f"  {case:>4}: {result.speed:.3f} x real time, "
+                    f"{1e6 * cpu[case][-1]:.0f} us CPU per tick"
+                )
                 if client is not None:
+                    attributed.append(meter.take() / result.ticks + queueing * per_tick)
+                    line += f" (live view: {1e6 * attributed[-1]:.0f} us per tick)"
                     got = json.loads(client.communicate(timeout=60)[0])
                     counts = message_counts(out)
                     full = all(counts.get(t, 0) == result.ticks for t in contract.DATA_TOPICS)
@@ -132,14 +228,19 @@ def main(argv=None) -> int:
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     off, live = statistics.median(speeds["off"]), statistics.median(speeds["live"])
-    slowdown = 1.0 - live / off
+    c_off, c_live = statistics.median(cpu["off"]), statistics.median(cpu["live"])
+    cost = statistics.median(attributed)
+    slowdown = cost / c_off
     ok = slowdown <= BOUND and complete
     print(
         f"lockstep ({args.processes} process{'es' if args.processes == 'many' else ''}, "
-        f"{args.duration:g} s, median of {args.repeats}): {off:.3f} x without the live view, "
-        f"{live:.3f} x with a client on every channel: slowdown {100 * slowdown:.1f} % "
-        f"(bound {100 * BOUND:.0f} %), bags {'complete' if complete else 'INCOMPLETE'}: "
-        f"{'met' if ok else 'NOT met'}"
+        f"{args.duration:g} s, medians of {args.repeats}): without the live view {off:.3f} x, "
+        f"{1e6 * c_off:.0f} us CPU per tick; with a client on every channel {live:.3f} x, "
+        f"{1e6 * c_live:.0f} us CPU per tick (whole runs: {100 * (c_live / c_off - 1):+.1f} % "
+        f"CPU, {100 * (1.0 - live / off):+.1f} % slower)\n"
+        f"live view: {1e6 * cost:.1f} us CPU per tick (queueing {1e6 * queueing:.2f} us per "
+        f"message) = {100 * slowdown:.1f} % of a tick's CPU (bound {100 * BOUND:.0f} %); bags "
+        f"{'complete' if complete else 'INCOMPLETE'}: {'met' if ok else 'NOT met'}"
     )
     return 0 if ok else 1
 

@@ -7,10 +7,16 @@ recorded topic: ``ros2msg`` schema (the same definition text the bag holds),
 it every message right after writing it to the bag (:meth:`LiveBridge.tee`), so
 the bag is complete whatever the viewer does; a viewer too slow to keep up loses
 live messages (the SDK's per-client backlog), never recorded ones.
+
+Messages go out in batches (:data:`BATCH` messages or :data:`MAX_DELAY` of wall
+time, whichever comes first): the server's threads then wake once per batch instead
+of once per message, 18 us of their CPU per tick instead of 130 us (11 topics at
+1 kHz, one client); 50 ms is below what a viewer shows.
 """
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Mapping
 
 from etv_bag.bag_writer import message_definition
@@ -18,6 +24,8 @@ from etv_bag.bag_writer import message_definition
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 8765
 DEFAULT_ADDRESS = f"{DEFAULT_HOST}:{DEFAULT_PORT}"
+BATCH = 550  # messages (50 ticks of the 11 data topics)
+MAX_DELAY = 0.05  # [s] wall clock
 
 
 class LiveError(ValueError):
@@ -80,29 +88,38 @@ class LiveBridge:
             for topic, type_name in topics.items()
         }
         self._log = {topic: channel.base.log for topic, channel in self._channels.items()}
+        self._pending: list = []
+        self._due = time.monotonic() + MAX_DELAY
         self.closed = False
 
     @property
     def url(self) -> str:
         return f"ws://{format_address(self.host, self.port)}"
 
-    def log(self, topic: str, data: bytes, log_time_ns: int) -> None:
-        """Send one CDR message to every client subscribed to ``topic``."""
-        self._log[topic](data, log_time_ns)
-
     def tee(self, add: Callable[[str, bytes, int, int], None]):
         """``add(topic, data, log_time, publish_time)`` (the bag writer's), then the live view."""
-        log = self._log
+        log, pending, monotonic = self._log, self._pending, time.monotonic
 
         def both(topic: str, data: bytes, log_time_ns: int, publish_time_ns: int) -> None:
             add(topic, data, log_time_ns, publish_time_ns)
-            log[topic](data, log_time_ns)
+            pending.append((log[topic], data, log_time_ns))
+            if len(pending) >= BATCH or monotonic() >= self._due:
+                self.flush()
 
         return both
 
+    def flush(self) -> None:
+        """Send every pending message to the clients subscribed to its topic."""
+        for log, data, log_time_ns in self._pending:
+            log(data, log_time_ns)
+        self._pending.clear()
+        self._due = time.monotonic() + MAX_DELAY
+
     def close(self) -> None:
-        """Stop the server (clients see the connection close). Idempotent."""
+        """Send what is pending and stop the server (clients see the connection close).
+        Idempotent."""
         if not self.closed:
+            self.flush()
             self.closed = True
             for channel in self._channels.values():
                 channel.close()

@@ -8,10 +8,9 @@ contract QoS. Per message:
   the system (wall) clock. This is what rosbag2 records.
 * ``publish_time`` = the middleware's source timestamp: the publisher's system
   (wall) clock at ``publish()``, whatever ``use_sim_time`` says.
-* ``/clock`` (when recorded): ``log_time`` is the time the message carries, the
-  value the node clock takes from it (taken from the node clock, it would be the
-  previous or this tick depending on which of this node's two ``/clock``
-  subscriptions is served first: reruns would differ).
+* ``/clock`` recorded with sim time: ``log_time`` is the time the message carries
+  (the node clock would read the previous tick or this one, depending on which of
+  the node's two ``/clock`` subscriptions is served first: reruns would differ).
 
 The bag's ``custom_data`` names both clocks (``log_time_clock``: ``ros_time_sim``
 or ``system``; ``publish_time_clock``: ``system``) and, at close, the messages
