@@ -128,32 +128,42 @@ def _segments(m: dict, t_end: float) -> list[tuple[dict, float, float]]:
     ]
 
 
-def _mark_settling(ax, segs, around_reference: bool, band: float) -> None:
+def _mark_settling(ax, segs, around_reference: bool, shade: bool = True) -> None:
     """Shade each edge's settling band (around the new reference, or around 0 for an
     error) until the segment's end and mark the instant it settled for good."""
-    for i, (e, end, hw) in enumerate(segs):
+    labelled = set()
+
+    def once(key: str, text: str) -> str | None:  # one legend entry per kind of mark
+        first = key not in labelled
+        labelled.add(key)
+        return text if first else None
+
+    for e, end, hw in segs:
         centre = e["after"] if around_reference else 0.0
-        ax.fill_between(
-            [e["time"], end],
-            centre - hw,
-            centre + hw,
-            label=f"settling band ({100 * band:g} % of each step)" if i == 0 else None,
-            **_BAND,
-        )
+        if shade:
+            ax.fill_between(
+                [e["time"], end],
+                centre - hw,
+                centre + hw,
+                label=once(
+                    "band", f"settling band (±{hw:.3g} rad after a {abs(e['step']):.3g} rad step)"
+                ),
+                **_BAND,
+            )
         if e["settling_time"] is not None:
             ax.axvline(
                 e["time"] + e["settling_time"],
-                label="settled (in the band from here on)" if i == 0 else None,
+                label=once("settled", "settled (in the band from here on)"),
                 **_SETTLED,
             )
 
 
-def _zoom_edge(m: dict) -> dict | None:
-    """The edge that took longest to settle (an unsettled one first)."""
-    if not m["edges"]:
+def _zoom_edge(segs) -> tuple[dict, float, float] | None:
+    """The segment whose edge took longest to settle (an unsettled one first)."""
+    if not segs:
         return None
     return max(
-        m["edges"], key=lambda e: np.inf if e["settling_time"] is None else e["settling_time"]
+        segs, key=lambda s: np.inf if s[0]["settling_time"] is None else s[0]["settling_time"]
     )
 
 
@@ -175,8 +185,8 @@ def plot_bag(
     truth = m["angle_topic"]
     paths = [
         _fig_disturbance(t, sig, bag, info, out),
-        _fig_angle(t, sig, m, segs, band, info, out),
-        _fig_error(t, sig, m, segs, band, truth, info, out),
+        _fig_angle(t, sig, segs, info, out),
+        _fig_error(t, sig, m, segs, truth, info, out),
         _fig_voltage(t, sig, supply_voltage(bag), info, out),
     ]
     fig, (ax,) = _axes(1, "Fig. 7: plate angular velocity", info)
@@ -205,21 +215,21 @@ def _fig_disturbance(t, sig, bag, info, out) -> Path:
     return _save(fig, out / "fig3_noise.png")
 
 
-def _fig_angle(t, sig, m, segs, band, info, out) -> Path:
+def _fig_angle(t, sig, segs, info, out) -> Path:
     order = [contract.REFERENCE, contract.ANGLE, contract.TRUTH_ANGLE, contract.ESTIMATE_ANGLE]
     fig, (ax, zoom) = _axes(2, "Fig. 4: throttle plate angle", info)
     for a in (ax, zoom):
         a.set_ylabel("angle [rad]")
         _lines(a, t, sig, order)
-        _mark_settling(a, segs, True, band)
-    edge = _zoom_edge(m)
-    if edge is None:
+        _mark_settling(a, segs, True)
+    slowest = _zoom_edge(segs)
+    if slowest is None:
         zoom.set_title("no reference edge to zoom on", fontsize=9)
     else:
+        edge, _, hw = slowest
         ts = edge["settling_time"]
         span = max(0.1, 2.0 * ts) if ts is not None else 0.3
         zoom.set_xlim(edge["time"], edge["time"] + span)
-        hw = settling_band(edge["step"], band)
         zoom.set_ylim(edge["after"] - 4 * hw, edge["after"] + 4 * hw)
         settled = "not settled" if ts is None else f"settled after {1e3 * ts:.1f} ms"
         zoom.set_title(
@@ -231,7 +241,7 @@ def _fig_angle(t, sig, m, segs, band, info, out) -> Path:
     return _save(fig, out / "fig4_angle.png")
 
 
-def _fig_error(t, sig, m, segs, band, truth, info, out) -> Path:
+def _fig_error(t, sig, m, segs, truth, info, out) -> Path:
     fig, (ax, zoom) = _axes(
         2, r"Fig. 5: tracking error $e = y_d - \theta$ (and $y_d - y$ of the sensor)", info
     )
@@ -251,8 +261,8 @@ def _fig_error(t, sig, m, segs, band, truth, info, out) -> Path:
                 label=r"measured $y_d - y$ (sensor noise, quantisation)",
             )
         a.plot(t, e, color="C0", lw=1.1, zorder=3, label=rf"{named} $y_d - \theta$")
-    _mark_settling(ax, segs, False, band)
-    _mark_settling(zoom, [(edge, end, 0.0) for edge, end, _ in segs], False, band)
+    _mark_settling(ax, segs, False)
+    _mark_settling(zoom, segs, False, shade=False)
     ax.set_yscale("symlog", linthresh=SYMLOG_LINTHRESH)
     ax.set_ylabel(f"error [rad] (symlog, linear within ±{SYMLOG_LINTHRESH:g})")
     # the zoom's limits: the error over the second half of each settled segment
