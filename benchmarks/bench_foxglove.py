@@ -14,8 +14,10 @@ view (an upper bound of the wall slowdown: the server's threads may run on the o
 core); the medians of the whole-run figures are printed beside it. Also checked: the
 bag of every live run holds every tick of every topic; printed: what the client got.
 
+One process only: with ``--processes many`` the live view runs inside the recorder's
+process, where this script cannot attribute its CPU.
+
 Run: .venv/bin/python benchmarks/bench_foxglove.py [--duration 10] [--repeats 3]
-     [--processes one|many]
 """
 
 from __future__ import annotations
@@ -145,7 +147,6 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=10.0, help="simulated seconds (default 10)")
     ap.add_argument("--repeats", type=int, default=3, help="pairs of runs; medians compared")
-    ap.add_argument("--processes", choices=("one", "many"), default="one")
     ap.add_argument("--domain-id", type=int, default=100 + os.getpid() % 90)
     ap.add_argument("--client", type=int, metavar="PORT", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -176,7 +177,7 @@ def main(argv=None) -> int:
             run(
                 scenario.with_overrides(duration=0.1),
                 "lockstep",
-                args.processes,
+                "one",
                 tmp / name,
                 domain_id=args.domain_id,
                 progress=False,
@@ -198,7 +199,7 @@ def main(argv=None) -> int:
                 result = run(
                     scenario,
                     "lockstep",
-                    args.processes,
+                    "one",
                     out,
                     domain_id=args.domain_id,
                     progress=False,
@@ -233,7 +234,7 @@ def main(argv=None) -> int:
     slowdown = cost / c_off
     ok = slowdown <= BOUND and complete
     print(
-        f"lockstep ({args.processes} process{'es' if args.processes == 'many' else ''}, "
+        "lockstep (one process, "
         f"{args.duration:g} s, medians of {args.repeats}): without the live view {off:.3f} x, "
         f"{1e6 * c_off:.0f} us CPU per tick; with a client on every channel {live:.3f} x, "
         f"{1e6 * c_live:.0f} us CPU per tick (whole runs: {100 * (c_live / c_off - 1):+.1f} % "

@@ -5,7 +5,8 @@ Modules:
 * ``bag_reader``: Read a rosbag2 MCAP bag into numpy arrays per topic (pure: mcap + mcap_ros2, no
   rclpy).
 * ``bag_writer``: A rosbag2-compatible (Jazzy, metadata version 9) MCAP bag writer, free of rclpy.
+* ``live``: Live view: the recorder's messages served to Foxglove over its WebSocket protocol.
 * ``recorder_node``: etv-record: records every contract topic into a rosbag2-layout MCAP bag.
 """
 
-__all__ = ["bag_reader", "bag_writer", "recorder_node"]
+__all__ = ["bag_reader", "bag_writer", "live", "recorder_node"]

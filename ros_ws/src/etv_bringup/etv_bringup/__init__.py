@@ -7,7 +7,8 @@ Modules:
 * ``loop_figures``: The closed-loop figures issue 4 asks for, from per-tick signals (pure numpy).
 * ``metrics``: Closed-loop performance figures from recorded signals (pure numpy; no ROS).
 * ``pid_tuning``: The PID's omega sweep on the physical plant core (docs/BASELINES.md).
-* ``plots``: PNG figures of a run, after the paper's figures 3-8 (matplotlib, Agg backend).
+* ``plots``: PNG figures of a run (after the paper's figures 3-8, and the observer error) and
+  overlays.
 * ``preflight``: Pre-flight check of a scenario's node parameters, before anything starts.
 * ``report``: etv-report: the paper reproduction report, generated from recorded bags.
 * ``run``: etv-run: bring up the suite for a scenario, record it, stop cleanly, summarise.
