@@ -32,17 +32,19 @@ def _median_tracking_error(bag) -> float:
 
 
 def _assert_realtime_promise(bag) -> None:
-    """What realtime promises on a busy 2-core machine (its speed is a benchmark's job):
-    every node ticked and published, the recorder lost nothing, and the loop either tracked
-    the reference or fell back to its safe state and said so on /diagnostics."""
+    """What realtime promises on a busy 2-core machine: every node ticked and published,
+    the recorder lost nothing, every command is finite and within the supply, and the
+    plate stayed within its stops. How well it tracks there is a benchmark's figure
+    (benchmarks/bench_realtime.py), not a test's."""
     counts = {t: len(bag.topics[t].values) for t in contract.DATA_TOPICS}
     assert min(counts.values()) >= 20, counts  # every node ticked (how often is a benchmark)
     lost = json.loads(bag.custom_data.get("lost_messages", "{}"))
     assert sum(lost.values()) == 0, lost
-    diag = bag.topics[contract.DIAGNOSTICS].messages
-    levels = {s.name: s.level for m in diag for s in m.status}
-    if _median_tracking_error(bag) >= 0.01:
-        assert levels.get("/etv_controller") == 2, "neither tracked nor reported a fallback"
+    u = bag.topics[contract.VOLTAGE].values
+    assert np.isfinite(u).all() and np.abs(u).max() <= 12.0
+    theta = bag.topics[contract.TRUTH_ANGLE].values
+    params = load_scenario("paper").physical()
+    assert params.theta_min <= theta.min() and theta.max() <= params.theta_max
 
 
 def _values(bag_dir):
@@ -65,6 +67,31 @@ def test_lockstep_is_bit_for_bit_reproducible_and_equals_the_pure_cores(tmp_path
     # the plate really moved towards pi/2 from limp-home
     assert va[contract.TRUTH_ANGLE][-1] == pytest.approx(np.pi / 2, abs=0.03)
     assert a.recorded[contract.VOLTAGE] == 600
+    _check_clock(a.bag, b.bag, 600)
+
+
+def _check_clock(bag_a, bag_b, ticks: int) -> None:
+    """Lockstep bags hold /clock, tick k at k ms in the message and as its log time, equal in
+    reruns and read by rosbags and mcap-ros2-support; the wall-clock start is in metadata."""
+    from mcap_ros2.reader import read_ros2_messages
+    from rosbags.highlevel import AnyReader
+
+    ca, cb = (read_bag(b).topics[contract.CLOCK_TOPIC] for b in (bag_a, bag_b))
+    expected = np.arange(ticks, dtype=np.int64) * 1_000_000
+    np.testing.assert_array_equal(ca.log_time, expected)
+    np.testing.assert_array_equal(cb.log_time, expected)
+    carried = [m.clock.sec * 1_000_000_000 + m.clock.nanosec for m in ca.messages]
+    assert carried == expected.tolist()
+    with AnyReader([Path(bag_a)]) as reader:
+        conns = [c for c in reader.connections if c.topic == contract.CLOCK_TOPIC]
+        msgs = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages(conns)]
+    assert [m.clock.nanosec for m in msgs[:3]] == [0, 1_000_000, 2_000_000]
+    assert len(msgs) == ticks
+    mcap_file = next(Path(bag_a).glob("*.mcap"))
+    clocks = [m for m in read_ros2_messages(str(mcap_file), topics=[contract.CLOCK_TOPIC])]
+    assert len(clocks) == ticks and clocks[-1].log_time_ns == expected[-1]
+    wall = int(read_bag(bag_a).custom_data["wall_clock_start_ns"])
+    assert wall < int(read_bag(bag_b).custom_data["wall_clock_start_ns"])
 
 
 def test_other_seed_changes_the_disturbance(tmp_path):
@@ -125,8 +152,11 @@ def test_many_processes(tmp_path, mode):
     if mode == "lockstep":
         assert all(len(bag.topics[t].values) == 1000 for t in contract.DATA_TOPICS)
         assert angle[-1] == pytest.approx(np.pi / 2, abs=0.05)
-    else:  # each process starts its own clock: the PWM edges fall anywhere in the window
-        _assert_realtime_promise(bag)
+        clock = bag.topics[contract.CLOCK_TOPIC].log_time
+        np.testing.assert_array_equal(clock, np.arange(1000, dtype=np.int64) * 1_000_000)
+    else:
+        assert contract.CLOCK_TOPIC not in bag.topics  # realtime: no simulated time
+        _assert_realtime_promise(bag)  # each process starts its own clock
 
 
 def test_cli_errors_are_one_line(tmp_path, capsys):

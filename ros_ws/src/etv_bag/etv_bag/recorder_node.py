@@ -8,6 +8,9 @@ contract QoS. Per message:
   the system (wall) clock. This is what rosbag2 records.
 * ``publish_time`` = the middleware's source timestamp: the publisher's system
   (wall) clock at ``publish()``, whatever ``use_sim_time`` says.
+* ``/clock`` recorded with sim time: ``log_time`` is the time the message carries
+  (the node clock would read the previous tick or this one, depending on which of
+  the node's two ``/clock`` subscriptions is served first: reruns would differ).
 
 The bag's ``custom_data`` names both clocks (``log_time_clock``: ``ros_time_sim``
 or ``system``; ``publish_time_clock``: ``system``) and, at close, the messages
@@ -24,6 +27,7 @@ import argparse
 import importlib
 import inspect
 import json
+import struct
 import sys
 import time
 from collections.abc import Mapping
@@ -74,6 +78,13 @@ def offered_qos(profile) -> list[dict]:
     ]
 
 
+def clock_time_ns(data: bytes) -> int:
+    """The time [ns] a CDR-serialised ``rosgraph_msgs/Clock`` carries (int32 sec, uint32 nanosec
+    after the 4-byte encapsulation header, whose second byte is 1 for little endian)."""
+    sec, nanosec = struct.unpack_from("<iI" if data[1] == 1 else ">iI", data, 4)
+    return sec * 1_000_000_000 + nanosec
+
+
 MATCHED_STATUS = "etv_recorder/matched"
 """Name of the recorder's status on ``contract.RECORDER_STATUS`` (publishers matched per topic)."""
 MATCHED_PERIOD = 0.2  # [s] wall clock
@@ -89,7 +100,9 @@ class Recorder(Node):
 
     ``use_sim_time=None`` leaves the parameter to the ROS arguments.
     ``custom_data`` is added to the bag's custom_data (strings; e.g. the
-    bring-up's ``loop_rate_hz``, which ``etv-bag`` uses for lockstep time). Counts of
+    bring-up's ``loop_rate_hz``, which ``etv-bag`` uses for lockstep time). ``live``: a
+    :class:`etv_bag.live.LiveBridge` that gets every message after the bag (closed with
+    the recorder). Counts of
     recorded messages are in :attr:`counts` (also :meth:`recorded`); gaps seen
     in the publishers' sequence numbers on single-publisher topics (every data
     topic) are in :attr:`lost`.
@@ -106,7 +119,9 @@ class Recorder(Node):
         chunk_size: int = 128 * 1024,
         flush_period: float = 0.5,
         custom_data: Mapping[str, str] | None = None,
+        live=None,
     ):
+        self._live = live
         overrides = (
             [] if use_sim_time is None else [Parameter("use_sim_time", value=bool(use_sim_time))]
         )
@@ -186,13 +201,20 @@ class Recorder(Node):
         return lambda: cached[0]
 
     def _make_callback(self, topic: str, holder: list):
-        add = self._writer.add_message
+        add = (
+            self._writer.add_message
+            if self._live is None
+            else self._live.tee(self._writer.add_message)
+        )
         now = self._now
         track = topic in self._single_publisher
         channel = self._channel[topic]
+        sim = self.get_parameter("use_sim_time").value
+        carried = clock_time_ns if sim and topic == contract.CLOCK_TOPIC else None
 
         def record(data: bytes, info: dict) -> None:
-            add(channel, data, now(), info["source_timestamp"])
+            stamp = now() if carried is None else carried(data)
+            add(channel, data, stamp, info["source_timestamp"])
             if track:
                 seq = info.get("publication_sequence_number")
                 if seq is not None:
@@ -252,6 +274,8 @@ class Recorder(Node):
                 {t: self.lost[t] for t in self.topics if t in self._single_publisher}
             )
             self._writer.close()
+            if self._live is not None:
+                self._live.close()
             if self.context.ok():
                 self.get_logger().info(f"bag {self.bag_dir} closed: {self.recorded()} messages")
 
@@ -298,6 +322,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="wall-clock seconds between flushes to disk (default: 0.5)",
     )
     parser.add_argument(
+        "--foxglove",
+        metavar="[HOST:]PORT",
+        help="also serve every recorded message live to Foxglove (WebSocket; host default "
+        "127.0.0.1)",
+    )
+    parser.add_argument(
         "--custom-data",
         action="append",
         default=[],
@@ -330,17 +360,32 @@ def main(argv: list[str] | None = None) -> int:
         **contract.TOPIC_TYPES,
         **({contract.CLOCK_TOPIC: contract.CLOCK} if opts.clock else {}),
     }
-    return run_node(
-        lambda _args: Recorder(
-            out,
-            topics=topics,
-            use_sim_time=True if opts.use_sim_time else None,
-            chunk_size=opts.chunk_size,
-            flush_period=opts.flush_period,
-            custom_data=custom,
-        ),
-        argv,
-    )
+    live = None
+    if opts.foxglove is not None:
+        from etv_bag.live import LiveBridge, LiveError, parse_address
+
+        try:
+            live = LiveBridge(topics, *parse_address(opts.foxglove))
+        except LiveError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+        print(f"etv-record: Foxglove live view on {live.url}", file=sys.stderr)
+    try:
+        return run_node(
+            lambda _args: Recorder(
+                out,
+                topics=topics,
+                use_sim_time=True if opts.use_sim_time else None,
+                chunk_size=opts.chunk_size,
+                flush_period=opts.flush_period,
+                custom_data=custom,
+                live=live,
+            ),
+            argv,
+        )
+    finally:
+        if live is not None:
+            live.close()
 
 
 if __name__ == "__main__":

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import yaml
 
+from etv_bag.live import DEFAULT_ADDRESS
 from etv_bringup.scenario import Scenario, describe_scenarios, load_scenario
 from etv_core.text import plain
 from etv_ros.env import prepare_ros_env
@@ -99,9 +100,14 @@ def with_controller(scenario: Scenario, controller: str) -> Scenario:
 
 
 def bag_custom_data(scenario: Scenario, mode: str) -> dict:
-    """What the bag records about the run (``custom_data`` in metadata.yaml)."""
+    """What the bag records about the run (``custom_data`` in metadata.yaml); a lockstep
+    bag's times are simulated, so the wall-clock start of the run is recorded here."""
     plant = scenario.node_parameters()["etv_plant"]
+    wall = time.time_ns()
     data = {
+        "wall_clock_start": time.strftime("%Y-%m-%dT%H:%M:%S", time.gmtime(wall // 10**9))
+        + f".{wall % 10**9:09d}Z",
+        "wall_clock_start_ns": str(wall),
         "scenario": scenario.name,
         "params": scenario.params,
         "seed": str(scenario.seed),
@@ -113,6 +119,10 @@ def bag_custom_data(scenario: Scenario, mode: str) -> dict:
         data["controller"] = str(
             scenario.sections.get("controller", {}).get("strategy", "tracking")
         )
+    from etv_plant.plant import Disturbances
+
+    direction = plant.get("disturbance.d_direction", Disturbances().d_direction)
+    data["d_direction"] = ",".join(str(float(v)) for v in direction)  # D of d(t), for plots
     if plant.get("disturbance.step_amplitude", 0.0):
         data["perturbation_time"] = str(float(plant.get("disturbance.step_time", 6.0)))
     return data
@@ -203,12 +213,14 @@ def run_in_process(
     gains: Path | None,
     progress: bool = True,
     namespace: str = "/",
+    live: tuple[str, int] | None = None,
 ) -> RunResult:
-    """All nodes in one process and one executor."""
+    """All nodes in one process and one executor; ``live``: serve Foxglove on (host, port)."""
     import rclpy
     from rclpy.context import Context
 
     from etv_bag.recorder_node import Recorder
+    from etv_core import contract
     from etv_ros.clock_master import ClockMaster
     from etv_ros.entry import make_executor
 
@@ -230,8 +242,10 @@ def run_in_process(
         recorder = Recorder(
             str(out),
             context=ctx,
+            topics=recorded_topics(lockstep),
             use_sim_time=lockstep,
             custom_data=bag_custom_data(scenario, "lockstep" if lockstep else "realtime"),
+            live=_live_bridge(live, recorded_topics(lockstep)),
         )
         nodes.append(recorder)
         executor = make_executor(ctx)
@@ -259,6 +273,8 @@ def run_in_process(
             ticks = None
         wall = time.monotonic() - t0
         published = _published_counts(nodes)
+        if lockstep:
+            published[contract.CLOCK_TOPIC] = master.published
         _drain(executor, recorder, published)
         show(scenario.duration if lockstep else wall, force=True)
         recorder.close()
@@ -277,6 +293,25 @@ def run_in_process(
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown(context=ctx)
+
+
+def _live_bridge(live: tuple[str, int] | None, topics: dict[str, str]):
+    """The Foxglove live view on ``live`` = (host, port), or None."""
+    if live is None:
+        return None
+    from etv_bag.live import LiveBridge
+
+    bridge = LiveBridge(topics, *live)
+    print(f"etv-run: Foxglove live view on {bridge.url}", file=sys.stderr)
+    return bridge
+
+
+def recorded_topics(lockstep: bool) -> dict[str, str]:
+    """Topic -> type the recorder records: every contract topic, and ``/clock`` in lockstep
+    (the simulated time the data is stamped with, for tools that replay the bag)."""
+    from etv_core import contract
+
+    return {**contract.TOPIC_TYPES, **({contract.CLOCK_TOPIC: contract.CLOCK} if lockstep else {})}
 
 
 def namespace_args(namespace: str, lockstep: bool) -> list[str]:
@@ -362,8 +397,10 @@ def run_processes(
     gains: Path | None,
     progress: bool = True,
     namespace: str = "/",
+    live: tuple[str, int] | None = None,
 ) -> RunResult:
-    """Each node its own process; this process runs the clock master (lockstep)."""
+    """Each node its own process; this process runs the clock master (lockstep); the
+    recorder process serves Foxglove on ``live`` = (host, port)."""
     import rclpy
     from rclpy.context import Context
 
@@ -397,7 +434,11 @@ def run_processes(
         for key, value in bag_custom_data(scenario, "lockstep" if lockstep else "realtime").items():
             rec_cmd += ["--custom-data", f"{key}={value}"]
         if lockstep:
-            rec_cmd.append("--use-sim-time")
+            rec_cmd += ["--use-sim-time", "--clock"]
+        if live is not None:
+            from etv_bag.live import format_address
+
+            rec_cmd += ["--foxglove", format_address(*live)]
         if namespace != "/":
             rec_cmd += ["--ros-args", *namespace_args(namespace, lockstep)]
         recorder = subprocess.Popen(rec_cmd, env=env)
@@ -414,7 +455,7 @@ def run_processes(
             )
             executor.add_node(master)
             # each lockstep node: TickLoop + TimeSource on /clock; the recorder: TimeSource
-            matched = _RecorderMatched(master, _produced_topics(scenario))
+            matched = _RecorderMatched(master, [*_produced_topics(scenario), contract.CLOCK_TOPIC])
             while master.clock_subscribers() < 2 * n_nodes + 1 or not matched.all:
                 _check_alive(procs)
                 if time.monotonic() > deadline:
@@ -598,6 +639,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="run the loop in this ROS namespace (e.g. bank2: topics /bank2/etv/..., and in "
         "lockstep its own /bank2/clock), so two throttles share a domain without crossing",
     )
+    parser.add_argument(
+        "--foxglove",
+        nargs="?",
+        const=DEFAULT_ADDRESS,
+        metavar="[HOST:]PORT",
+        help="watch the run live in Foxglove: serve every recorded topic over Foxglove's "
+        "WebSocket protocol (default 127.0.0.1:8765; loopback unless you name a host)",
+    )
     parser.add_argument("--no-plots", action="store_true", help="do not write PNG figures")
     parser.add_argument("--quiet", action="store_true", help="no progress line")
     return parser
@@ -611,13 +660,18 @@ def run(
     domain_id: int = 0,
     progress: bool = True,
     namespace: str = "/",
+    foxglove: str | None = None,
 ) -> RunResult:
     """Run ``scenario`` and record it to ``out``; the Python face of ``etv-run``.
-    ``namespace`` (e.g. ``/bank2``) moves the whole loop to ``/bank2/etv/...``."""
+    ``namespace`` (e.g. ``/bank2``) moves the whole loop to ``/bank2/etv/...``;
+    ``foxglove``: ``[HOST:]PORT`` to serve the run live to Foxglove."""
     from etv_core.contract import normalise_namespace
 
     namespace = normalise_namespace(namespace)
     prepare_ros_env()
+    from etv_bag.live import parse_address
+
+    live = parse_address(foxglove) if foxglove is not None else None
     out = Path(out) if out is not None else default_out(scenario, mode)
     if out.exists() and any(out.iterdir()):
         raise FileExistsError(f"{out} exists and is not empty; choose another --out")
@@ -645,7 +699,7 @@ def run(
             shutil.rmtree(out, ignore_errors=True)
         raise
     runner = run_in_process if processes == "one" else run_processes
-    return runner(scenario, out, mode == "lockstep", domain_id, gains, progress, namespace)
+    return runner(scenario, out, mode == "lockstep", domain_id, gains, progress, namespace, live)
 
 
 def _interrupt(signum, frame):
@@ -679,6 +733,7 @@ def main(argv: list[str] | None = None) -> int:
             opts.domain_id,
             progress=not opts.quiet,
             namespace=opts.namespace,
+            foxglove=opts.foxglove,
         )
     except KeyboardInterrupt:
         print("\netv-run: interrupted; the bag holds what was recorded until then", file=sys.stderr)
