@@ -3,7 +3,7 @@
 <package format="3">
   <name>etv_bringup</name>
   <version>0.1.0</version>
-  <description>Bring-up and analysis on top of the suite: etv-run and scenarios, the closed loop on the pure cores, metrics, plots, the reproduction report, etv-bag and etv-demo</description>
+  <description>Bring-up and analysis on top of the suite: etv-run and scenarios, the closed loop on the pure cores, metrics, plots, the reproduction report, etv-bag, etv-identify and etv-demo</description>
   <maintainer email="etv@example.org">ETV suite maintainers</maintainer>
   <license>Apache-2.0</license>
   <exec_depend>diagnostic_msgs</exec_depend>
@@ -17,6 +17,7 @@
   <exec_depend>etv_ros</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <test_depend>python3-pytest</test_depend>

@@ -33,6 +33,7 @@ setup(
     entry_points={
         "console_scripts": [
             "etv-bag = etv_bringup.bag_cli:main",
+            "etv-identify = etv_bringup.identify_cli:main",
             "etv-run = etv_bringup.run:main",
             "etv-demo = etv_bringup.demo:main",
             "etv-report = etv_bringup.report:main",

@@ -1,4 +1,7 @@
-"""Read a rosbag2 MCAP bag into numpy arrays per topic (pure: mcap + mcap_ros2, no rclpy).
+"""Read a rosbag2 bag into numpy arrays per topic (pure: mcap + mcap_ros2, no rclpy).
+
+Both storages: ``mcap`` (Jazzy's default) here, ``sqlite3`` (``.db3``) in
+:mod:`etv_bag.bag_sqlite`, chosen by the file's suffix.
 
 The file is read sequentially, record by record, so a bag whose recorder was
 killed (no summary, no footer, a torn last chunk) still yields every message
@@ -27,7 +30,7 @@ _CDR_BE = b"\x00\x00\x00\x00"
 
 
 class BagReadError(ValueError):
-    """The bag is missing, empty, or not a readable rosbag2 MCAP bag."""
+    """The bag is missing, empty, or not a readable rosbag2 bag."""
 
 
 @dataclass
@@ -119,9 +122,9 @@ def _bag_files(path: Path) -> tuple[list[Path], dict | None, Path]:
         if missing:
             raise BagReadError(f"bag {str(path)!r} is missing {', '.join(missing)}")
     else:
-        files = sorted(path.glob("*.mcap"))
+        files = sorted(path.glob("*.mcap")) or sorted(path.glob("*.db3"))
     if not files:
-        raise BagReadError(f"bag {str(path)!r} has no .mcap file")
+        raise BagReadError(f"bag {str(path)!r} has no .mcap or .db3 file")
     return files, metadata, path
 
 
@@ -144,16 +147,18 @@ def _decode_float64(datas: list[bytes]) -> np.ndarray | None:
 
 
 def read_bag(path, allow_empty: bool = False, decode_all: bool = True) -> Bag:
-    """Read a bag directory (or a single ``.mcap`` file).
+    """Read a bag directory (or a single ``.mcap`` or ``.db3`` file).
 
-    Raises :class:`BagReadError` when the bag is missing, is not MCAP, or holds
-    no message (unless ``allow_empty``). ``decode_all=False`` skips decoding
+    Raises :class:`BagReadError` when the bag is missing, is not MCAP or sqlite3, or
+    holds no message (unless ``allow_empty``). ``decode_all=False`` skips decoding
     non-Float64 messages (their times are still read).
     """
     from mcap_ros2.decoder import DecoderFactory
 
     path = Path(path)
     files, metadata, bag_dir = _bag_files(path)
+    if all(f.suffix == ".db3" for f in files):
+        return _read_sqlite(path, files, metadata, bag_dir, allow_empty, decode_all)
     schemas: dict[tuple[Path, int], Schema] = {}
     raw: dict[str, dict] = {}
     complete = True
@@ -224,6 +229,34 @@ def read_bag(path, allow_empty: bool = False, decode_all: bool = True) -> Bag:
     if not allow_empty and bag.message_count == 0:
         state = "" if complete else " (file truncated before its first complete chunk)"
         raise BagReadError(f"bag {str(path)!r} holds no messages{state}")
+    return bag
+
+
+def _read_sqlite(path, files, metadata, bag_dir, allow_empty, decode_all) -> Bag:
+    from etv_bag.bag_sqlite import read_sqlite_file
+
+    parts: dict[str, list] = {}
+    for file in files:
+        if file.stat().st_size == 0:
+            raise BagReadError(f"{str(file)!r} is empty")
+        for name, (kind, log, values, messages) in read_sqlite_file(
+            file, decode_all, _decode_float64, BagReadError
+        ).items():
+            parts.setdefault(name, []).append((kind, log, values, messages))
+    topics = {}
+    for name, chunks in parts.items():
+        log = np.concatenate([c[1] for c in chunks])
+        order = np.argsort(log, kind="stable")
+        values = None
+        if all(c[2] is not None for c in chunks):
+            values = np.concatenate([c[2] for c in chunks])[order]
+        messages = [m for c in chunks for m in c[3]]
+        messages = [messages[i] for i in order] if messages else []
+        topics[name] = TopicData(name, chunks[0][0], log[order], log[order], values, messages)
+    counts = {name: data.count for name, data in topics.items()}
+    bag = Bag(bag_dir if path.is_dir() else path, files, metadata, topics, True, counts)
+    if not allow_empty and bag.message_count == 0:
+        raise BagReadError(f"bag {str(path)!r} holds no messages")
     return bag
 
 

@@ -40,6 +40,10 @@ def _load(path, decode_all: bool = True, allow_empty: bool = False):
     return bag
 
 
+def _storage(bag) -> str:
+    return "sqlite3" if all(f.suffix == ".db3" for f in bag.files) else "mcap"
+
+
 def _stamp(ns: int) -> str:
     when = datetime.fromtimestamp(ns // 1_000_000_000, tz=UTC)
     sec, frac = divmod(ns, 1_000_000_000)
@@ -62,7 +66,7 @@ def cmd_info(args) -> int:
     lines = [
         ("Files", ", ".join(f.name for f in bag.files)),
         ("Bag size", _size(sum(f.stat().st_size for f in bag.files))),
-        ("Storage id", meta.get("storage_identifier", "mcap")),
+        ("Storage id", meta.get("storage_identifier", _storage(bag))),
         ("ROS Distro", meta.get("ros_distro", "unknown")),
         ("Complete", "yes" if bag.complete else "no (not closed; read up to the last flush)"),
         ("Duration", f"{bag.duration_ns / 1e9:.9f}s"),

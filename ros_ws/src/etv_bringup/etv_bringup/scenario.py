@@ -13,6 +13,7 @@ parameter set, the reference, the disturbances, the gains and the duration::
                 # faults: fault.sensor_stuck_time: 1.0, ... (etv_plant.faults;
                 # scenarios/faults-*.yaml)
     reference:  {kind: pwm, amplitude: 1.5707963, frequency: 0.2}
+                # kind: csv, csv_path: a file beside the scenario or relative to the cwd
     observer:   {...}
     controller: {strategy: ts-pdc}
 
@@ -162,6 +163,11 @@ def load_scenario(name_or_path: str) -> Scenario:
         if not isinstance(value, dict):
             raise ParameterError(f"{path}: '{key}' must be a mapping of node parameters")
         sections[key] = value
+    csv = sections["reference"].get("csv_path")
+    if isinstance(csv, str) and csv and not Path(csv).is_absolute():
+        beside = path.parent / csv  # a profile next to its scenario file
+        if beside.is_file():
+            sections["reference"] = {**sections["reference"], "csv_path": str(beside.resolve())}
     nodes = doc.get("nodes", list(NODE_NAMES))
     if not isinstance(nodes, list):
         raise ParameterError(f"{path}: 'nodes' must be a list")
