@@ -43,6 +43,7 @@ SPECS = {
     "integral_zone": Spec("|y_d - x_hat_1| below which the integrator runs [rad]", 0.0, 3.2),
     "v_supply": Spec("command saturation [V]", 0.1, 100.0),
     "fallback_ticks": Spec("consecutive rejected ticks before the safe 0 V command", 1, 1000000),
+    "pid_omega": Spec("strategy pid: triple closed-loop pole [rad/s]", 1.0, 2000.0, read_only=True),
 }
 
 

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from etv_core.errors import ParameterError
+from etv_design.pid_design import DEFAULT_OMEGA
 
 PDC_STRATEGIES = ("tracking", "paper")
 
@@ -41,6 +42,7 @@ class ControllerConfig:
     integral_zone: float = 0.05  # |y_d - x_hat_1| below which the integrator runs [rad]
     v_supply: float = 12.0  # saturation [V]
     fallback_ticks: int = 10  # consecutive rejected ticks before the safe 0 V command
+    pid_omega: float = DEFAULT_OMEGA  # strategy pid: triple closed-loop pole [rad/s] (pid_design)
 
     def __post_init__(self):
         if (
@@ -66,6 +68,12 @@ class ControllerConfig:
                 raise ParameterError(f"{name} must be a finite number >= 0, got {v!r}")
         if self.v_supply <= 0:
             raise ParameterError("v_supply must be > 0")
+        if isinstance(self.pid_omega, bool) or not (
+            isinstance(self.pid_omega, (int, float))
+            and math.isfinite(self.pid_omega)
+            and self.pid_omega > 0
+        ):
+            raise ParameterError(f"pid_omega must be a finite number > 0, got {self.pid_omega!r}")
 
 
 def conditional_integral(z: float, e: float, u: float, dt: float, config) -> float:

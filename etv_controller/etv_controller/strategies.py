@@ -37,7 +37,7 @@ def make_controller(config: ControllerConfig, gains=None, params="dv-e5"):
     from etv_controller.pid import PIDController
     from etv_design.pid_design import design_pid
 
-    return PIDController(design_pid(params), config)
+    return PIDController(design_pid(params, config.pid_omega), config)
 
 
 def step(controller, dt: float, x_hat, y: float, y_d: float) -> float:

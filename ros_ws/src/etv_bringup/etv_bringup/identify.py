@@ -33,8 +33,11 @@ from etv_core.parameters import PhysicalParams
 
 HALF_WIDTH = 0.02
 """[s] half-width of the filter kernel (about the mechanical time constant)."""
-MOVING_SPEED = 0.05
-"""[rad/s] a window is used only if the filtered speed stays above this throughout."""
+MOVING_SPEED = 0.1
+"""[rad/s] a window is used only if the plate's speed (seen through a kernel of half-width
+:data:`SPEED_HALF_WIDTH`) stays above this throughout, and some samples beyond."""
+SPEED_HALF_WIDTH = 0.005
+"""[s] half-width of the kernel that tells a moving plate from a resting one."""
 TAU_MAX = 5e-3
 """[s] upper end of the search for the electrical time constant L/R."""
 JACKKNIFE_BLOCKS = 8
@@ -134,11 +137,13 @@ class Kernel:
             out -= np.convolve(moment, self.gh1)[lo : lo + n]
         return out
 
-    def inside(self, ok: np.ndarray) -> np.ndarray:
-        """Samples whose whole window is ``ok`` (and lies inside the record)."""
-        bad = np.convolve((~ok).astype(float), np.ones(2 * self.w + 1), mode="same") > 0.5
-        bad[: self.w + 1] = True
-        bad[-self.w - 1 :] = True
+    def inside(self, ok: np.ndarray, w: int | None = None) -> np.ndarray:
+        """Samples whose whole window (half-width ``w``, default the kernel's) is ``ok``
+        and lies inside the record."""
+        w = self.w if w is None else w
+        bad = np.convolve((~ok).astype(float), np.ones(2 * w + 1), mode="same") > 0.5
+        bad[: w + 1] = True
+        bad[-w - 1 :] = True
         return ~bad
 
 
@@ -192,14 +197,18 @@ def _signals(record: Record, holdout: float) -> _Signals:
     k = Kernel(record.dt)
     y = record.y
     y0, y1, y2 = k.apply(y, k.g), k.apply(y, k.g1), k.apply(y, k.g2)
-    ok = np.abs(y1) > MOVING_SPEED
+    fast = Kernel(record.dt, SPEED_HALF_WIDTH)
+    speed = fast.apply(y, fast.g1)
+    # moving: the short-kernel speed above MOVING_SPEED over a short window (so a resting
+    # sample whose short window reaches into the motion is not taken for moving)
+    ok = fast.inside(np.abs(speed) > MOVING_SPEED)
     span = float(np.ptp(y))
     for end in (y.min(), y.max()):  # the plate resting on a stop is not motion either
         at = np.abs(y - end) < max(0.002, 0.002 * span)
         if at.sum() > k.w:
             ok &= ~at
     moving = k.inside(ok)
-    s_omega = k.apply(np.sign(y1), k.g)
+    s_omega = k.apply(np.sign(speed), k.g)
     split = int(round(y.size * (1.0 - holdout)))
     idx = np.arange(y.size)
     inside = k.inside(np.ones(y.size, bool))

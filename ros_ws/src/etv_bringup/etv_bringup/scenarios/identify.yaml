@@ -24,3 +24,4 @@ observer:
   residual.threshold: 0.2
 controller:
   strategy: pid
+  pid_omega: 60.0                       # a slow PID (150 nominal): no chatter on a body with 4x the nominal motor gain
