@@ -19,11 +19,9 @@ import time
 
 import numpy as np
 
-from etv_bringup.identify import IdentificationError, Record, identify
-from etv_bringup.scenario import load_scenario
-from etv_bringup.simulate import simulate
-from etv_core import contract
-from etv_core.parameters import PhysicalParams, as_dict, load_parameter_set
+from etv_bringup.identify import IdentificationError, identify
+from etv_bringup.identify_sim import excitation_run, record_of
+from etv_core.parameters import PhysicalParams, load_parameter_set
 from etv_design.synthesis import loop_gains
 
 SPREAD = 0.4
@@ -53,21 +51,6 @@ def truth(p: PhysicalParams) -> dict[str, float]:
         "tau": p.L / p.R,
         **{n: getattr(p, n) for n in ("J", "B", "Kt", "R", "L", "m1", "D", "Fs")},
     }
-
-
-def record_body(p: PhysicalParams, seed: int, gains) -> Record:
-    """The identify scenario with body ``p`` as the plant (at rest at its limp-home angle at
-    t = 0); the PID and the observer keep the nominal design, as on a rig."""
-    base = load_scenario("identify")
-    plant = {**base.sections["plant"], **as_dict(p), "theta_init": p.theta0}
-    scenario = dataclasses.replace(base, sections={**base.sections, "plant": plant}, seed=seed)
-    out = simulate(scenario, gains)
-    return Record(
-        1.0 / scenario.rate_hz,
-        out[contract.VOLTAGE],
-        out[contract.ANGLE],
-        out[contract.TRUTH_CURRENT],
-    )
 
 
 def errors(result, p: PhysicalParams) -> dict[str, float]:
@@ -112,7 +95,7 @@ def main() -> int:
     for seed in range(a, b + 1):
         body = draw_body(seed, nominal)
         t0 = time.perf_counter()
-        record = record_body(body, seed, gains)
+        record = record_of(excitation_run(body, gains, seed))
         t_sim = time.perf_counter() - t0
         for mode, use_current in (("coefficients", False), ("current", True)):
             t0 = time.perf_counter()
@@ -152,7 +135,7 @@ def main() -> int:
     print("\nthe paper's Table 1 (as a J = 1 body, spring term dropped):")
     body = table1_stand_in()
     try:
-        identify(record_body(body, 1, gains), False, nominal)
+        identify(record_of(excitation_run(body, gains)), False, nominal)
         print("  identified (unexpected)")
     except IdentificationError as exc:
         need = (body.D + body.Fs) * body.R / body.Kt

@@ -386,11 +386,11 @@ def identify(
         estimates, params = _physical_result(values, stds, nominal, notes)
     else:
         estimates, params = _coefficient_result(values, stds, nominal, viscous_share, notes)
-    if not _crosses_both_ways(sig, values["theta0"]):
+    if not _both_sides(sig, values["theta0"]):
         for name in ("lam", "D", "theta0"):
             if name in estimates:
                 estimates[name] = dataclasses.replace(estimates[name], determined=False)
-        notes.append("the plate did not cross its limp-home angle both ways while moving")
+        notes.append("the plate did not move on both sides of its limp-home angle")
     start = int(np.flatnonzero(sig.check_part)[0]) if sig.check_part.any() else record.y.size
     return Identification(
         "current" if use_current else "coefficients",
@@ -434,12 +434,11 @@ def _electrical(sig: _Signals, v_supply: float, mask: np.ndarray) -> dict:
     return {"R": r, "L": -r * k.dt / math.log(e), "Kv": gamma / beta}
 
 
-def _crosses_both_ways(sig: _Signals, theta0: float) -> bool:
-    """Whether the moving plate crosses ``theta0`` upwards and downwards in the fitted part."""
-    side = np.sign(sig.y0 - theta0)
-    change = (side[1:] != side[:-1]) & sig.fit_rows[1:]
-    rising = change & (side[1:] > 0)
-    return bool(rising.any() and (change & ~rising).any())
+def _both_sides(sig: _Signals, theta0: float, least: int = 50) -> bool:
+    """Whether the plate moves on both sides of ``theta0`` in the fitted part (the preload
+    flips sign there; a plate held by the limp-home detent crosses it at rest)."""
+    side = sig.y0[sig.fit_rows] - theta0
+    return bool(np.sum(side > 0) >= least and np.sum(side < 0) >= least)
 
 
 def _mark(values, stds, names) -> dict[str, Estimate]:
