@@ -21,6 +21,7 @@ import numpy as np
 
 from etv_bringup.identify import IdentificationError, identify
 from etv_bringup.identify_sim import excitation_run, record_of
+from etv_core import contract
 from etv_core.parameters import PhysicalParams, load_parameter_set
 from etv_design.synthesis import loop_gains
 
@@ -95,8 +96,15 @@ def main() -> int:
     for seed in range(a, b + 1):
         body = draw_body(seed, nominal)
         t0 = time.perf_counter()
-        record = record_of(excitation_run(body, gains, seed))
+        run = excitation_run(body, gains, seed)
+        record = record_of(run)
         t_sim = time.perf_counter() - t0
+        theta = run[contract.TRUTH_ANGLE]
+        print(
+            f"seed {seed}: plate within [{theta.min():.4f}, {theta.max():.4f}] rad "
+            f"(stops {body.theta_min:g}, {body.theta_max:g}); |u| = 12 V in "
+            f"{100 * np.mean(np.abs(run[contract.VOLTAGE]) >= 12.0):.1f} % of the ticks"
+        )
         for mode, use_current in (("coefficients", False), ("current", True)):
             t0 = time.perf_counter()
             try:

@@ -124,7 +124,7 @@ def _bag_files(path: Path) -> tuple[list[Path], dict | None, Path]:
     else:
         files = sorted(path.glob("*.mcap")) or sorted(path.glob("*.db3"))
     if not files:
-        raise BagReadError(f"bag {str(path)!r} has no .mcap or .db3 file")
+        raise BagReadError(f"bag {str(path)!r} has no .mcap file (nor a sqlite3 .db3)")
     return files, metadata, path
 
 

@@ -66,7 +66,11 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="also fit the current (--current-topic): the physical parameters",
     )
-    parser.add_argument("--angle-topic", default=contract.ANGLE, help="measured angle [rad]")
+    parser.add_argument(
+        "--angle-topic",
+        default=contract.ANGLE,
+        help=f"measured angle [rad] (default {contract.ANGLE})",
+    )
     parser.add_argument(
         "--voltage-topic",
         default=contract.VOLTAGE,
@@ -83,8 +87,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--nominal",
         default="dv-e5",
-        help="physical set giving the conventions (J, R when the current is not measured), "
-        "the stops, the supply and the start of the searches (default dv-e5)",
+        help="physical set giving the conventions when the current is not measured (its J, R "
+        "and viscous share of the damping), the stops and the supply (default dv-e5)",
     )
     parser.add_argument(
         "--holdout",

@@ -115,3 +115,18 @@ def test_bad_records_say_what_is_missing(record, message):
 def test_current_mode_needs_a_current():
     with pytest.raises(IdentificationError, match="no current"):
         identify(_record(5000, 1.0, np.linspace(0.1, 1.0, 5000)), use_current=True)
+
+
+def test_identify_scenario_is_short_and_keeps_off_the_stops(dv_e5_run):
+    from pathlib import Path
+
+    from etv_bringup.scenario import load_scenario
+    from etv_core import contract
+
+    scenario = load_scenario("identify")
+    csv = Path(scenario.sections["reference"]["csv_path"])
+    assert csv.is_absolute() and csv.is_file()  # resolved beside the scenario file
+    assert scenario.duration < 10.0
+    p = PhysicalParams()
+    theta = dv_e5_run[contract.TRUTH_ANGLE]
+    assert p.theta_min + 0.03 < theta.min() and theta.max() < p.theta_max - 0.2
