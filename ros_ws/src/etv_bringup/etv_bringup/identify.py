@@ -33,6 +33,8 @@ from etv_core.parameters import PhysicalParams
 
 HALF_WIDTH = 0.02
 """[s] half-width of the filter kernel (about the mechanical time constant)."""
+KERNEL_POWER = 4
+"""``n`` of the kernel: g and its first n - 1 derivatives vanish at the window's ends."""
 MOVING_SPEED = 0.1
 """[rad/s] a window is used only if the plate's speed (seen through a kernel of half-width
 :data:`SPEED_HALF_WIDTH`) stays above this throughout, and some samples beyond."""
@@ -108,21 +110,34 @@ class Identification:
 
 
 class Kernel:
-    """``g(s) = c (1 - (s/W)^2)^4`` on ``[-W, W]`` with unit integral, and its derivatives."""
+    """``g(s) = c (1 - (s/W)^2)^n`` on ``[-W, W]`` with unit integral, and its derivatives."""
 
-    def __init__(self, dt: float, half_width: float = HALF_WIDTH):
+    def __init__(self, dt: float, half_width: float = HALF_WIDTH, power: int = KERNEL_POWER):
         self.dt = dt
         self.w = max(3, int(round(half_width / dt)))
-        width = self.w * dt
+        width, n = self.w * dt, power
         x = np.arange(-self.w, self.w + 1) / self.w
         xh = (np.arange(-self.w + 1, self.w + 1) - 0.5) / self.w
-        scale = 1.0 / (np.sum((1 - x**2) ** 4) * dt)
-        self.g = scale * (1 - x**2) ** 4 * dt
-        self.g1 = scale * -8 * x * (1 - x**2) ** 3 / width * dt
-        self.g2 = scale * (-8 * (1 - x**2) ** 3 + 48 * x**2 * (1 - x**2) ** 2) / width**2 * dt
+        scale = 1.0 / (np.sum((1 - x**2) ** n) * dt)
+
+        def d0(x):
+            return scale * (1 - x**2) ** n * dt
+
+        def d1(x):
+            return scale * -2 * n * x * (1 - x**2) ** (n - 1) / width * dt
+
+        def d2(x):
+            q = 1 - x**2
+            return (
+                scale
+                * (-2 * n * q ** (n - 1) + 4 * n * (n - 1) * x**2 * q ** (n - 2))
+                / width**2
+                * dt
+            )
+
+        self.g, self.g1, self.g2 = d0(x), d1(x), d2(x)
         # at half-sample offsets, for held inputs: value and slope at each interval's middle
-        self.gh = scale * (1 - xh**2) ** 4 * dt
-        self.gh1 = scale * -8 * xh * (1 - xh**2) ** 3 / width * dt
+        self.gh, self.gh1 = d0(xh), d1(xh)
 
     def apply(self, x: np.ndarray, kernel: np.ndarray) -> np.ndarray:
         """``sum_j kernel[j] x[k - j]`` centred (valid where the window lies inside)."""
@@ -154,8 +169,15 @@ def _lag_held(u: np.ndarray, tau: float, dt: float) -> tuple[np.ndarray, np.ndar
         return u.copy(), None
     e = math.exp(-dt / tau)
     v = lfilter([0.0, 1.0 - e], [1.0, -e], u, zi=[u[0]])[0]  # G[u] at each t_k
-    mean = u + (v - u) * tau / dt * (1.0 - e)
-    first = u * dt / 2.0 + (v - u) * tau * (tau - (tau + dt) * e) / dt  # (1/dt) int s G[u]
+    return _relaxation(v, u, tau, dt)
+
+
+def _relaxation(start: np.ndarray, target: np.ndarray, tau: float, dt: float):
+    """Mean and first moment about the middle, per interval, of ``x`` relaxing from
+    ``start`` towards ``target`` with time constant ``tau``."""
+    e = math.exp(-dt / tau)
+    mean = target + (start - target) * tau / dt * (1.0 - e)
+    first = target * dt / 2.0 + (start - target) * tau * (tau - (tau + dt) * e) / dt
     return mean, first - mean * dt / 2.0
 
 
