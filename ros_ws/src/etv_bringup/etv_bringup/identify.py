@@ -71,10 +71,6 @@ class Record:
     y: np.ndarray  # measured angle [rad]
     current: np.ndarray | None = None  # measured current [A]
 
-    def part(self, start: int, stop: int) -> Record:
-        cur = None if self.current is None else self.current[start:stop]
-        return Record(self.dt, self.u[start:stop], self.y[start:stop], cur)
-
 
 @dataclass(frozen=True)
 class Estimate:
