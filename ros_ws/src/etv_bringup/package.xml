@@ -15,6 +15,7 @@
   <exec_depend>etv_plant</exec_depend>
   <exec_depend>etv_reference</exec_depend>
   <exec_depend>etv_ros</exec_depend>
+  <exec_depend>python3-distributed</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

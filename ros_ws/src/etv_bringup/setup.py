@@ -36,6 +36,7 @@ setup(
             "etv-run = etv_bringup.run:main",
             "etv-demo = etv_bringup.demo:main",
             "etv-report = etv_bringup.report:main",
+            "etv-sweep = etv_bringup.sweep_cli:main",
         ]
     },
 )

@@ -29,13 +29,18 @@ def loop_figures(
     period: float,
     perturbation: tuple[float, float] | None = None,
     band: float = 0.02,
+    floors: dict | None = None,
 ) -> dict:
-    """Figures of one run; ``perturbation = (time, amplitude)`` or None."""
+    """Figures of one run; ``perturbation = (time, amplitude)`` or None.
+
+    ``floors`` caches the bang-bang floor per ``(before, after)`` edge across runs of
+    the same ``params`` (it costs more than the run); filled in as they are computed.
+    """
     ref = np.asarray(signals[contract.REFERENCE])
     theta = np.asarray(signals[contract.TRUTH_ANGLE])
     t = np.arange(ref.size) * period
     stops = () if perturbation is None else (perturbation[0],)
-    floors = {}
+    floors = {} if floors is None else floors
     edges = []
     for r in edge_responses(t, theta, ref, band, stops=stops):
         key = (r.before, r.after)

@@ -62,8 +62,13 @@ def build_cores(scenario: Scenario, gains):
     return plant, reference, observer, controller
 
 
-def simulate(scenario: Scenario, gains) -> dict[str, np.ndarray]:
-    """Run ``scenario`` on the cores; one array per contract topic, one value per tick."""
+def simulate(scenario: Scenario, gains, health: dict | None = None) -> dict[str, np.ndarray]:
+    """Run ``scenario`` on the cores; one array per contract topic, one value per tick.
+
+    ``health``, if given, receives the safety layers' state at the end: ``sensor_fault``
+    (the observer's monitor latched), ``fallbacks`` (times the controller fell back to
+    its safe command) and ``fallback_ticks``.
+    """
     plant, reference, core, controller = build_cores(scenario, gains)
     params = scenario.node_parameters()
     faults = FaultInjector(Faults(**_prefixed(params["etv_plant"], "fault.")))
@@ -114,4 +119,10 @@ def simulate(scenario: Scenario, gains) -> dict[str, np.ndarray]:
         ):
             out[topic][k] = value
     out["t"] = np.arange(n) * dt
+    if health is not None:
+        health.update(
+            sensor_fault=bool(observer.latched),
+            fallbacks=safe.fallbacks,
+            fallback_ticks=safe.fallback_ticks_total,
+        )
     return out
