@@ -233,6 +233,7 @@ def plots(spec: Spec, records: list[dict], folder: Path) -> list[Path]:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import NullFormatter
 
     folder.mkdir(parents=True, exist_ok=True)
     targets = {c: merged_targets(case_scenario(c)[1], spec) for c in spec.cases}
@@ -262,9 +263,11 @@ def plots(spec: Spec, records: list[dict], folder: Path) -> list[Path]:
     fig, axes = plt.subplots(2, 3, figsize=(13, 7))
     for ax, name in zip(axes.flat, PLOTTED):
         bounds = {targets[c].get(name) for c in spec.cases} - {None}
+        drawn = False
         for s in spec.strategies:
             v = np.sort([r[name] for r in records if r["strategy"] == s and r[name] is not None])
             v = v[np.isfinite(v)]
+            drawn = drawn or bool(v.size)
             if v.size:
                 ax.step(
                     v,
@@ -277,10 +280,14 @@ def plots(spec: Spec, records: list[dict], folder: Path) -> list[Path]:
             ax.axvline(b, color="red", ls="--", lw=1, label=f"target {b:g}")
         ax.set_xlabel(f"{name} [{UNITS[name]}]")
         ax.set_ylabel("share of cases <= x")
-        if name in ("small_excess_max", "steady_state_error_max", "tracking_rms", "recovery_time"):
+        if not drawn:
+            ax.text(0.5, 0.5, "no case has this figure", ha="center", transform=ax.transAxes)
+        elif name in ("small_excess_max", "steady_state_error_max", "tracking_rms"):
             ax.set_xscale("log")
+            ax.xaxis.set_minor_formatter(NullFormatter())
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
+        if drawn:
+            ax.legend(fontsize=7)
     fig.suptitle(f"{title}: distribution of each figure over the cases (red: target)")
     fig.tight_layout()
     written.append(folder / "figures.png")
@@ -300,6 +307,8 @@ def plots(spec: Spec, records: list[dict], folder: Path) -> list[Path]:
                 ax.scatter(x, y, s=6, alpha=0.5, label=s, color=colours.get(s))
             ax.axhline(1.0, color="red", ls="--", lw=1)
             ax.set_yscale("log")
+            ax.yaxis.set_minor_formatter(NullFormatter())
+            ax.ticklabel_format(axis="x", style="sci", scilimits=(-2, 3))
             ax.set_xlabel(name)
             ax.set_ylabel("score (20: inf)")
             ax.grid(alpha=0.3)
