@@ -8,6 +8,7 @@ PACKAGE = "etv_bringup"
 DATA = [
     "scenarios",
     "layouts",
+    "sweeps",
 ]  # folders inside the package, also installed under share/etv_bringup/
 
 here = Path(__file__).parent

@@ -29,16 +29,23 @@ from etv_bringup.sweep_cases import CASES
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from etv_bringup import sweep_spec
+
     parser = argparse.ArgumentParser(
         prog="etv-sweep",
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog="cases a spec may name:\n"
         + "\n".join(f"  {name:12} {c[0]}" for name, c in CASES.items())
-        + "\n  or a shipped scenario (paper, ...) or a scenario file\n\n"
-        "example: etv-sweep sweeps/dv-e5-spread.yaml --samples 20 --workers 2",
+        + "\n  or a shipped scenario (paper, ...) or a scenario file"
+        + "\n\n"
+        + sweep_spec.__doc__
+        + "\n"
+        "example: etv-sweep dv-e5-spread --samples 20 --workers 2 --out sweeps/quick",
     )
-    parser.add_argument("spec", type=Path, help="campaign spec (YAML; see etv_bringup.sweep_spec)")
+    parser.add_argument(
+        "spec", type=Path, help="campaign spec: a file, or a shipped spec's name (dv-e5-spread)"
+    )
     parser.add_argument("--samples", type=int, help="bodies to draw (overrides the spec)")
     parser.add_argument("--seed", type=int, help="master seed of the draws (overrides the spec)")
     parser.add_argument(

@@ -12,6 +12,7 @@ A spec (YAML)::
     vary:                 # PhysicalParams fields, theta_init, sensor.*, disturbance.*
       J:        {spread: 0.2}                       # nominal x U(0.8, 1.2)
       R:        {normal: [1.0, 0.1], relative: true, clip: [0.7, 1.3]}
+      Kt:       {spread: 0.2}
       Kv:       {same_as: Kt}                       # the same draw as Kt (Kt = Kv in SI)
       v_supply: {uniform: [9.0, 16.0]}              # absolute values
       sensor.noise_std: {list: [1.0e-4, 2.0e-4, 4.0e-4]}   # one of them, at random
@@ -295,8 +296,21 @@ def parse_spec(doc, path: str = "<spec>") -> Spec:
     )
 
 
-def load_spec(path: str | Path) -> Spec:
-    path = Path(path)
+SPEC_DIR = Path(__file__).parent / "sweeps"
+
+
+def available_specs() -> list[str]:
+    return sorted(p.stem for p in SPEC_DIR.glob("*.yaml"))
+
+
+def load_spec(name_or_path: str | Path) -> Spec:
+    """Load a shipped spec by name (``etv_bringup/sweeps/``) or a spec file by path."""
+    path = Path(name_or_path)
+    if not path.suffix and not path.exists():
+        path = SPEC_DIR / f"{name_or_path}.yaml"
+        if not path.exists():
+            known = ", ".join(available_specs())
+            raise ParameterError(f"unknown spec {str(name_or_path)!r}; shipped: {known}")
     try:
         doc = yaml.safe_load(path.read_text())
     except OSError as exc:

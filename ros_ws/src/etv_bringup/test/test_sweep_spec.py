@@ -117,3 +117,23 @@ def test_meets_and_score_judge_every_target_and_skip_missing_figures():
     assert score({**good, "unsettled": 1}, targets) == math.inf
     assert not meets({**good, "recovery_time": math.inf}, targets)
     assert score({**good, "error": "boom"}, targets) == math.inf
+
+
+def test_the_documented_example_and_the_shipped_spec_are_valid():
+    import textwrap
+
+    import yaml
+
+    from etv_bringup import sweep_spec
+    from etv_bringup.sweep_spec import available_specs, load_spec
+
+    example = sweep_spec.__doc__.split("A spec (YAML)::")[1].split("Every body")[0]
+    assert parse_spec(yaml.safe_load(textwrap.dedent(example)), "doc").grid_points == 3
+    assert "dv-e5-spread" in available_specs()
+    spec = load_spec("dv-e5-spread")
+    assert spec.samples == 200 and spec.strategies == ("ts-pdc", "switched-uio", "pid")
+    spread = {v.name: v for v in spec.vary}
+    assert all(spread[n].args == (0.8, 1.2) for n in ("J", "B", "Kt", "R", "L", "m1", "D", "Fs"))
+    assert spread["v_supply"].args == (9.0, 16.0)
+    with pytest.raises(ParameterError, match="unknown spec 'nope'"):
+        load_spec("nope")
