@@ -260,3 +260,25 @@ def test_a_case_reruns_through_the_lockstep_nodes_bit_for_bit(tmp_path):
         cores = simulate(expected, gains_for(expected))
         for topic in contract.DATA_TOPICS:
             np.testing.assert_array_equal(bag.topics[topic].values, cores[topic], err_msg=topic)
+
+
+def test_the_local_cluster_listens_on_loopback_only():
+    import psutil
+
+    from etv_bringup.sweep_engine import close, connect
+
+    client, cluster = connect(2, None)
+    try:
+        info = client.scheduler_info()
+        assert len(info["workers"]) == 2
+        assert all(a.startswith("tcp://127.0.0.1:") for a in [info["address"], *info["workers"]])
+        me = psutil.Process()
+        listening = [
+            c.laddr.ip
+            for p in [me, *me.children(recursive=True)]
+            for c in p.net_connections(kind="inet")
+            if c.status == psutil.CONN_LISTEN
+        ]
+        assert listening and set(listening) == {"127.0.0.1"}, listening
+    finally:
+        close(client, cluster)

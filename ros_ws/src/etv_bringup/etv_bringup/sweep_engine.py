@@ -1,7 +1,7 @@
 """The campaign engine: jobs on Dask workers, results appended to a file as they arrive.
 
 ``dask.distributed``: by default an in-process ``LocalCluster`` (one single-threaded
-worker process per core, bound to 127.0.0.1, no dashboard); with ``scheduler`` an
+worker process per core, every socket bound to 127.0.0.1, no dashboard); with ``scheduler`` an
 existing cluster (``tcp://HOST:PORT``), whose workers must have this suite installed.
 Every job is computed from its own description (values and seeds fixed by its index),
 so the results do not depend on the workers, their number or the order of completion.
@@ -125,7 +125,8 @@ def connect(workers: int | None, scheduler: str | None):
         threads_per_worker=1,
         processes=True,
         host="127.0.0.1",
-        dashboard_address=None,
+        dashboard_address=None,  # no dashboard; its HTTP endpoints on loopback, any port:
+        scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
         silence_logs=logging.ERROR,
     )
     return Client(cluster), cluster
