@@ -124,19 +124,26 @@ def main(argv: list[str] | None = None) -> int:
                 engine.close(client, cluster)
             except Exception:  # a cluster that is going away anyway
                 pass
-    records = engine.read_results(out)
-    write_table(records, out / "results.csv")
-    (out / "summary.md").write_text(
-        summary(spec, records, out, spec.n_cases, wall if pending else None)
-    )
-    written = [] if opts.no_plots else plots(spec, records, out / "plots")
-    errors = sum(bool(r["error"]) for r in records)
-    met = sum(r["meets_targets"] for r in records)
-    print(
-        f"{len(records)} cases: {met} meet every target ({met / max(len(records), 1):.0%}), "
-        f"{errors} raised an error; {out / 'results.csv'}, {out / 'summary.md'}"
-        + (f", {len(written)} plots in {out / 'plots'}" if written else "")
-    )
+    try:
+        records = engine.read_results(out)
+        write_table(records, out / "results.csv")
+        (out / "summary.md").write_text(
+            summary(spec, records, out, spec.n_cases, wall if pending else None)
+        )
+        written = [] if opts.no_plots else plots(spec, records, out / "plots")
+        errors = sum(bool(r["error"]) for r in records)
+        met = sum(r["meets_targets"] for r in records)
+        print(
+            f"{len(records)} cases: {met} meet every target ({met / max(len(records), 1):.0%}), "
+            f"{errors} raised an error; {out / 'results.csv'}, {out / 'summary.md'}"
+            + (f", {len(written)} plots in {out / 'plots'}" if written else "")
+        )
+    except KeyboardInterrupt:
+        print(
+            "\netv-sweep: interrupted while writing the report; --resume rewrites it",
+            file=sys.stderr,
+        )
+        return 130
     return 1 if errors else 0
 
 

@@ -49,11 +49,12 @@ def write_table(records: list[dict], path: Path) -> None:
             writer.writerow({k: "" if v is None else v for k, v in r.items()})
 
 
-def score(record: dict, targets: dict) -> float:
+def score(record: dict, targets: dict, finite: bool = False) -> float:
     """How far a case is from its targets: the largest value / bound (> 1 misses a
-    target); ``inf`` for an error, an unmet flag, an unsettled edge, a missed recovery."""
+    target); ``inf`` for an error, an unmet flag, an unsettled edge, a missed recovery
+    (``finite``: those left out)."""
     if record["error"]:
-        return math.inf
+        return 0.0 if finite else math.inf
     worst = 0.0
     for name, bound in targets.items():
         value = record.get(name)
@@ -61,10 +62,21 @@ def score(record: dict, targets: dict) -> float:
             continue
         if isinstance(bound, bool) or bound == 0:
             if (bool(value) != bound) if isinstance(bound, bool) else value > 0:
-                return math.inf
-        else:
+                worst = worst if finite else math.inf
+        elif math.isfinite(value) or not finite:
             worst = max(worst, value / bound)
     return worst
+
+
+def _rank(record: dict, targets: dict) -> tuple:
+    """Worst first: by score, then by how many targets are missed, then by the finite
+    part of the score."""
+    return (
+        -score(record, targets),
+        -len(misses(record, targets)),
+        -score(record, targets, finite=True),
+        record["case_id"],
+    )
 
 
 def misses(record: dict, targets: dict) -> list[str]:
@@ -198,7 +210,7 @@ def summary(spec: Spec, records: list[dict], out: Path, total: int, wall: float 
             hits = sum(bool(r[name]) == (name == "stable") for r in rs)
             counts.append(f"{s}: {hits}/{len(rs)} {'stable' if name == 'stable' else 'no fault'}")
     lines += ["", "Stability and faults: " + "; ".join(counts) + ".", ""]
-    scored = sorted(records, key=lambda r: (-score(r, targets[r["case"]]), r["case_id"]))
+    scored = sorted(records, key=lambda r: _rank(r, targets[r["case"]]))
     lines += [
         f"## The {min(WORST, len(scored))} worst cases",
         "",
