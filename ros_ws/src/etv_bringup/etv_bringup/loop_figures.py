@@ -30,8 +30,10 @@ def loop_figures(
     perturbation: tuple[float, float] | None = None,
     band: float = 0.02,
     floors: dict | None = None,
+    band_abs: float = 0.0,
 ) -> dict:
-    """Figures of one run; ``perturbation = (time, amplitude)`` or None.
+    """Figures of one run; ``perturbation = (time, amplitude)`` or None. Settling band:
+    ``band`` of each step or ``band_abs`` [rad], whichever is larger.
 
     ``floors`` caches the bang-bang floor per ``(before, after)`` edge across runs of
     the same ``params`` (it costs more than the run); filled in as they are computed.
@@ -42,7 +44,7 @@ def loop_figures(
     stops = () if perturbation is None else (perturbation[0],)
     floors = {} if floors is None else floors
     edges = []
-    for r in edge_responses(t, theta, ref, band, stops=stops):
+    for r in edge_responses(t, theta, ref, band, stops=stops, band_abs=band_abs):
         key = (r.before, r.after)
         if key not in floors:
             floors[key] = min_move_time(params, r.before, r.after)

@@ -75,11 +75,12 @@ def find_edges(ref, min_step: float | None = None) -> np.ndarray:
 
 
 def step_response(
-    t, y, t_edge: float, before: float, after: float, band: float = 0.02
+    t, y, t_edge: float, before: float, after: float, band: float = 0.02, band_abs: float = 0.0
 ) -> EdgeResponse:
     """Settling time, overshoot and steady-state error of ``y`` over one segment.
 
-    ``t``/``y`` are the samples from the edge to the end of the segment.
+    ``t``/``y`` are the samples from the edge to the end of the segment; the settling
+    band is ``band`` of the step or ``band_abs`` [rad], whichever is larger.
     """
     t, y = np.asarray(t, dtype=float), np.asarray(y, dtype=float)
     _check(t, y)
@@ -88,7 +89,7 @@ def step_response(
     step = after - before
     if step == 0.0:
         raise MetricsError("a step response needs a non-zero step")
-    outside = np.abs(y - after) > band * abs(step)
+    outside = np.abs(y - after) > max(band * abs(step), band_abs)
     if not outside.any():
         settling = float(t[0] - t_edge)
     elif outside[-1]:
@@ -108,9 +109,10 @@ def step_response(
 
 
 def edge_responses(
-    t, y, ref, band: float = 0.02, min_step: float | None = None, stops=()
+    t, y, ref, band: float = 0.02, min_step: float | None = None, stops=(), band_abs: float = 0.0
 ) -> list[EdgeResponse]:
-    """One :class:`EdgeResponse` per reference edge (``y`` and ``ref`` on the same ``t``).
+    """One :class:`EdgeResponse` per reference edge (``y`` and ``ref`` on the same ``t``);
+    settling bands as in :func:`step_response`.
 
     Each segment runs to the next edge or to the next time in ``stops`` (e.g. a
     perturbation), whichever comes first.
@@ -122,7 +124,7 @@ def edge_responses(
     out = []
     for i in edges:
         j = int(ends[np.searchsorted(ends, i, side="right")])
-        out.append(step_response(t[i:j], y[i:j], t[i], ref[i - 1], ref[i], band))
+        out.append(step_response(t[i:j], y[i:j], t[i], ref[i - 1], ref[i], band, band_abs))
     return out
 
 

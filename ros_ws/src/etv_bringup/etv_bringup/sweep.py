@@ -32,6 +32,10 @@ FLOOR_DT = 1e-4
 default 1e-5 costs 1-2 s per edge, more than the run; 1e-4 gives floors at most 0.2 ms
 longer (measured on dv-e5 at 12 V and at 9 V with J + 20 %), below the 1 ms the settling
 time is resolved to."""
+BAND_ABS = 1e-3
+"""[rad] settling band floor: an edge settles into 2 % of its step or 1 mrad, whichever
+is larger (issue 10's envelope definition; 2 % of a 0.02 rad step is 0.4 mrad, the
+sensor's resolution)."""
 STABLE_BAND = (0.1, 0.02)
 """A stable case ends (last 10 % of the run) within max(10 % of the reference's range,
 0.02 rad) of its reference: not diverged, not at a stop, not in limp-home."""
@@ -65,7 +69,9 @@ def case_figures(signals: dict, physical: PhysicalParams, scenario, floors: dict
         key = (float(ref[i - 1]), float(ref[i]))
         if key not in floors:
             floors[key] = min_move_time(physical, *key, dt=FLOOR_DT)
-    fig = loop_figures(signals, physical, 1.0 / scenario.rate_hz, knock, floors=floors)
+    fig = loop_figures(
+        signals, physical, 1.0 / scenario.rate_hz, knock, floors=floors, band_abs=BAND_ABS
+    )
     edges = fig["edges"]
     large = [e["ratio"] for e in edges if abs(e["after"] - e["before"]) >= LARGE_EDGE]
     small = [
@@ -92,7 +98,7 @@ def case_figures(signals: dict, physical: PhysicalParams, scenario, floors: dict
     }
     tail = slice(int(0.9 * ref.size), ref.size)
     band = max(STABLE_BAND[0] * float(np.ptp(ref)), STABLE_BAND[1])
-    out["stable"] = fig["unsettled"] == 0 and bool(np.all(np.abs(ref - theta)[tail] < band))
+    out["stable"] = bool(np.all(np.abs(ref - theta)[tail] < band))
     return out
 
 

@@ -160,7 +160,7 @@ def execute(
         if job is None:
             return False
         future = client.submit(run_job, job, key=f"etv-sweep-{token}-{job.index}")
-        jobs[future.key] = job
+        jobs[future.key] = (future, job)
         queue.add(future)
         return True
 
@@ -170,7 +170,7 @@ def execute(
             break
     try:
         for future in queue:
-            job = jobs.pop(future.key)
+            _, job = jobs.pop(future.key)
             if future.status == "finished":
                 records = future.result()
             else:  # the job killed its workers (or the cluster lost it): recorded as an error
@@ -184,8 +184,8 @@ def execute(
             on_records(records)
             submit()
     finally:
-        for key in list(jobs):
-            client.cancel([key], force=True)
+        if jobs:  # interrupted: nothing left running for this campaign
+            client.cancel([f for f, _ in jobs.values()], force=True)
 
 
 class Appender:

@@ -43,6 +43,16 @@ def test_first_order_settling_time_is_tau_ln50():
     assert r5.settling_time == pytest.approx(tau * math.log(20.0), abs=DT)
 
 
+def test_absolute_band_floor_applies_to_small_steps_only():
+    tau, t = 0.05, np.arange(0.0, 1.0, DT)
+    small = _first_order(t, 0.0, 0.5, 0.52, tau)  # 2 % of 0.02 rad is 0.4 mrad < 1 mrad
+    r = step_response(t, small, 0.0, 0.5, 0.52, band=0.02, band_abs=1e-3)
+    assert r.settling_time == pytest.approx(tau * math.log(20.0), abs=DT)  # 1 mrad = 5 %
+    large = _first_order(t, 0.0, 0.0, 1.0, tau)
+    r = step_response(t, large, 0.0, 0.0, 1.0, band=0.02, band_abs=1e-3)
+    assert r.settling_time == pytest.approx(tau * math.log(50.0), abs=DT)
+
+
 def test_underdamped_overshoot_and_settling():
     zeta, wn = 0.5, 20.0
     wd = wn * math.sqrt(1 - zeta**2)
