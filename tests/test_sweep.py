@@ -92,7 +92,7 @@ def test_local_cluster_equals_the_serial_run_and_records_failures(reference, tmp
     assert "etv-run --scenario" in summary
     assert sorted(p.name for p in (out / "plots").iterdir()) == [
         "figures.png",
-        "sensitivity.png",
+        "sensitivity-limp-home.png",
         "yield.png",
     ]
     # a second run without --resume refuses to mix campaigns

@@ -34,7 +34,8 @@ PLOTTED = (
     "tracking_rms",
     "recovery_time",
 )
-WORST = 5
+WORST = 3
+"""Worst cases listed per strategy."""
 
 
 def write_table(records: list[dict], path: Path) -> None:
@@ -133,12 +134,16 @@ def rerun_command(spec: Spec, record: dict, out: Path) -> str:
 
 
 def _quantiles(values: list[float]) -> str:
+    """p5, median, p95 of the finite values, and the worst (NaN, e.g. an estimate after
+    the monitor latched, left out; inf, e.g. never recovered, kept)."""
     a = np.asarray(values, dtype=float)
+    a = a[~np.isnan(a)]
     finite = a[np.isfinite(a)]
+    worst = _fmt(float(a.max())) if a.size else "-"
     if not finite.size:
-        return " - | - | - | " + _fmt(float(a.max()))
+        return f" - | - | - | {worst}"
     q = np.quantile(finite, (0.05, 0.5, 0.95))
-    return " | ".join(_fmt(float(v)) for v in q) + f" | {_fmt(float(a.max()))}"
+    return " | ".join(_fmt(float(v)) for v in q) + f" | {worst}"
 
 
 def summary(spec: Spec, records: list[dict], out: Path, total: int, wall: float | None) -> str:
@@ -211,15 +216,16 @@ def summary(spec: Spec, records: list[dict], out: Path, total: int, wall: float 
             counts.append(f"{s}: {hits}/{len(rs)} {'stable' if name == 'stable' else 'no fault'}")
     lines += ["", "Stability and faults: " + "; ".join(counts) + ".", ""]
     scored = sorted(records, key=lambda r: _rank(r, targets[r["case"]]))
+    worst = [r for s in spec.strategies for r in [q for q in scored if q["strategy"] == s][:WORST]]
     lines += [
-        f"## The {min(WORST, len(scored))} worst cases",
+        f"## The {WORST} worst cases of each strategy",
         "",
         "Score: the largest figure / target over the case's targets (> 1 misses; inf: an "
         "error, an unsettled edge, a fault or instability). Each has a scenario file; the "
         "command reruns it through the ROS nodes (lockstep equals the campaign bit for bit).",
         "",
     ]
-    for r in scored[:WORST]:
+    for r in worst:
         params = ", ".join(f"{k[2:]} {v:.4g}" for k, v in r.items() if k.startswith("p."))
         why = r["error"] or "; ".join(misses(r, targets[r["case"]])) or "meets every target"
         lines += [
@@ -240,7 +246,7 @@ def summary(spec: Spec, records: list[dict], out: Path, total: int, wall: float 
 
 def plots(spec: Spec, records: list[dict], folder: Path) -> list[Path]:
     """``yield.png`` (per case and strategy), ``figures.png`` (distributions against the
-    targets), ``sensitivity.png`` (score against each varied parameter)."""
+    targets), ``sensitivity-<case>.png`` (the case's score against each varied parameter)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -294,9 +300,14 @@ def plots(spec: Spec, records: list[dict], folder: Path) -> list[Path]:
         ax.set_ylabel("share of cases <= x")
         if not drawn:
             ax.text(0.5, 0.5, "no case has this figure", ha="center", transform=ax.transAxes)
-        elif name in ("small_excess_max", "steady_state_error_max", "tracking_rms"):
+        elif name in ("ratio_large_max", "small_excess_max", "steady_state_error_max"):
             ax.set_xscale("log")
             ax.xaxis.set_minor_formatter(NullFormatter())
+        elif name == "tracking_rms":
+            ax.set_xscale("log")
+            ax.xaxis.set_minor_formatter(NullFormatter())
+        elif name == "overshoot_pct_max":
+            ax.set_xscale("symlog", linthresh=1.0)
         ax.grid(alpha=0.3)
         if drawn:
             ax.legend(fontsize=7)
@@ -307,15 +318,15 @@ def plots(spec: Spec, records: list[dict], folder: Path) -> list[Path]:
     plt.close(fig)
 
     names = [v.name for v in spec.vary]
-    if names:
+    for case in spec.cases if names else ():
         cols = min(4, len(names))
         rows = math.ceil(len(names) / cols)
         fig, axes = plt.subplots(rows, cols, figsize=(3.4 * cols, 2.8 * rows), squeeze=False)
         for ax, name in zip(axes.flat, names):
             for s in spec.strategies:
-                rs = [r for r in records if r["strategy"] == s]
+                rs = [r for r in records if r["strategy"] == s and r["case"] == case]
                 x = [r[f"p.{name}"] for r in rs]
-                y = [min(score(r, targets[r["case"]]), 20.0) for r in rs]
+                y = [min(score(r, targets[case]), 20.0) for r in rs]
                 ax.scatter(x, y, s=6, alpha=0.5, label=s, color=colours.get(s))
             ax.axhline(1.0, color="red", ls="--", lw=1)
             ax.set_yscale("log")
@@ -327,9 +338,12 @@ def plots(spec: Spec, records: list[dict], folder: Path) -> list[Path]:
         for ax in list(axes.flat)[len(names) :]:
             ax.set_visible(False)
         axes.flat[0].legend(fontsize=7)
-        fig.suptitle(f"{title}: score (worst figure / target) against each varied parameter")
+        fig.suptitle(
+            f"{title}: case {Path(case).stem}, score (worst figure / target; > 1 misses) "
+            "against each varied parameter"
+        )
         fig.tight_layout()
-        written.append(folder / "sensitivity.png")
-        fig.savefig(written[-1], dpi=110)
+        written.append(folder / f"sensitivity-{Path(case).stem}.png")
+        fig.savefig(written[-1], dpi=100)
         plt.close(fig)
     return written
