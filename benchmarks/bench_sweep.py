@@ -105,7 +105,7 @@ def main(argv=None) -> int:
     ap.add_argument("--domain-id", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", "0")))
     args = ap.parse_args(argv)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    from etv_bringup.sweep_spec import load_spec
+    from etv_bringup.sweep_spec import jobs, load_spec
 
     spec = dataclasses.replace(load_spec(args.spec), samples=args.samples)
     print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f} at start")
@@ -142,7 +142,7 @@ def main(argv=None) -> int:
         )
     run_wall, run_cpu = etv_run_cost(spec, args.domain_id)
     print(
-        f"one case ({spec.cases[0]}, ts-pdc, {spec.duration or 'its'} s) through "
+        f"one case ({spec.cases[0]}, ts-pdc, {next(jobs(spec)).scenario.duration:g} s) through "
         f"`etv-run --mode lockstep`: {run_wall:.2f} s wall, {run_cpu:.2f} s CPU"
     )
     if 1 in rates:
