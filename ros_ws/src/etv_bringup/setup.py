@@ -8,6 +8,7 @@ PACKAGE = "etv_bringup"
 DATA = [
     "scenarios",
     "layouts",
+    "sweeps",
 ]  # folders inside the package, also installed under share/etv_bringup/
 
 here = Path(__file__).parent
@@ -37,6 +38,7 @@ setup(
             "etv-run = etv_bringup.run:main",
             "etv-demo = etv_bringup.demo:main",
             "etv-report = etv_bringup.report:main",
+            "etv-sweep = etv_bringup.sweep_cli:main",
         ]
     },
 )

@@ -1,0 +1,23 @@
+# Production spread of a DV-E5 class body: every physical parameter +-20 % around the
+# set the gains are designed for (uniform, independent; Kv drawn with Kt, equal in SI),
+# the supply anywhere in 9-16 V, the angle sensor's noise 1e-4 .. 4e-4 rad; every body
+# runs the six envelope-like cases with each strategy. `etv-sweep dv-e5-spread`.
+description: dv-e5 +-20 % on every parameter, supply 9-16 V
+cases: [large-steps, mid-steps, small-steps, limp-home, sine-1hz, knock]
+strategies: [ts-pdc, switched-uio, pid]
+samples: 200
+seeds: 1
+seed: 1
+vary:
+  J: {spread: 0.2}
+  B: {spread: 0.2}
+  Kt: {spread: 0.2}
+  Kv: {same_as: Kt}
+  R: {spread: 0.2}
+  L: {spread: 0.2}
+  m1: {spread: 0.2}
+  D: {spread: 0.2}
+  Fs: {spread: 0.2}
+  theta0: {spread: 0.2}
+  v_supply: {uniform: [9.0, 16.0]}
+  sensor.noise_std: {uniform: [1.0e-4, 4.0e-4]}
