@@ -36,6 +36,7 @@ from etv_ros.loop import Input, TickLoop, declare_loop_params, loop_overrides
 from etv_ros.node_gains import gains_from_node
 from etv_ros.node_params import DataclassParams, Spec
 from etv_ros.qos import topic_qos
+from etv_ros.wire import publish_float
 
 SPECS = {
     "strategy": Spec(f"control law: {' | '.join(STRATEGIES)}", read_only=True),
@@ -110,7 +111,7 @@ class ControllerNode(Node):
         if not self._started and not loop.lockstep:
             self._started = math.isfinite(x_hat[0]) and math.isfinite(x_hat[1])
         if not self._started and not loop.lockstep:
-            self._pub.publish(Float64(data=0.0))  # no estimate yet: the safe command
+            publish_float(self._pub, 0.0)  # no estimate yet: the safe command
             if self.health.level == OK:
                 self.health.set(WARN, "waiting for the first estimate; commanding 0 V")
             self.health.maybe_publish(tick)
@@ -129,7 +130,7 @@ class ControllerNode(Node):
             inputs.get(contract.ANGLE, 0.0),
             inputs[contract.REFERENCE],
         )
-        self._pub.publish(Float64(data=u))
+        publish_float(self._pub, u)
         c = self.health.counters
         c["rejected_inputs"] = safe.rejected
         c["fallbacks"] = safe.fallbacks

@@ -96,16 +96,22 @@ class PDCController:
         self.config = config
         self._membership = gains.membership_functions()
         self._K = np.asarray(gains.K, dtype=float)[:, 0, :]  # (r, n)
+        self._k = tuple((float(k1), float(k2)) for k1, k2 in self._K)
         self._x10 = gains.reduced_params().x10
         self._a21 = float(gains.A[0, 1, 0])
         self._b = float(gains.B[0, 1, 0])
-        self._f2 = np.asarray(gains.offsets, dtype=float)[:, 1]  # (r,)
+        self._f2 = tuple(float(f) for f in np.asarray(gains.offsets, dtype=float)[:, 1])  # (r,)
         self.z = 0.0
         self.u = 0.0
         self.rejected = 0
 
-    def _weights(self, x1: float, x2: float) -> np.ndarray:
-        return self._membership.weights(np.array([x1 - self._x10, x2]))
+    def _gain_times(self, x1: float, x2: float, e1: float, e2: float) -> float:
+        """``sum h_i(x) K_i e`` in plain floats (rules of weight 0 skipped)."""
+        acc = 0.0
+        for w, (k1, k2) in zip(self._membership.weights2(x1 - self._x10, x2), self._k):
+            if w:
+                acc += w * (k1 * e1 + k2 * e2)
+        return acc
 
     def reset(self) -> None:
         self.z = 0.0
@@ -125,14 +131,15 @@ class PDCController:
             return self.u
         vs = self.config.v_supply
         if self.config.strategy == "paper":
-            h = self._weights(x1, x2)
-            u = -(h @ (self._K @ np.array([x1, x2])) + y_d)
-            self.u = min(max(float(u), -vs), vs)
+            u = -(self._gain_times(x1, x2, x1, x2) + y_d)
+            self.u = min(max(u, -vs), vs)
             return self.u
-        h = self._weights(x1, x2)
-        u_fb = -float(h @ (self._K @ np.array([x1 - y_d, x2])))
-        h_ref = self._weights(y_d, 0.0)
-        u_ff = -(self._a21 * (y_d - self._x10) + float(h_ref @ self._f2)) / self._b
+        u_fb = -self._gain_times(x1, x2, x1 - y_d, x2)
+        f2 = 0.0
+        for w, f in zip(self._membership.weights2(y_d - self._x10, 0.0), self._f2):
+            if w:
+                f2 += w * f
+        u_ff = -(self._a21 * (y_d - self._x10) + f2) / self._b
         u = u_fb + u_ff + self.z
         self.z = conditional_integral(self.z, y_d - x1, u, dt, self.config)
         self.u = min(max(u, -vs), vs)

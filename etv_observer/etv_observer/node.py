@@ -36,6 +36,7 @@ from etv_ros.loop import Input, TickLoop, declare_loop_params, loop_overrides
 from etv_ros.node_gains import gains_from_node
 from etv_ros.node_params import DataclassParams, Spec
 from etv_ros.qos import topic_qos
+from etv_ros.wire import publish_float
 
 RESIDUAL_SPECS = {
     "enabled": Spec("sensor-fault detection on the residual", read_only=True),
@@ -113,8 +114,8 @@ class ObserverNode(Node):
         samples = 1
         if not loop.lockstep:
             if loop.received[contract.ANGLE] == 0:  # no angle yet: no estimate (NaN)
-                self._angle.publish(Float64(data=math.nan))
-                self._velocity.publish(Float64(data=math.nan))
+                publish_float(self._angle, math.nan)
+                publish_float(self._velocity, math.nan)
                 self.health.maybe_publish(tick)
                 return
             samples = loop.fresh[contract.ANGLE]
@@ -125,8 +126,8 @@ class ObserverNode(Node):
         before = obs.rejected
         was_latched = obs.latched
         x = obs.update(self.period if tick > 0 else 0.0, inputs[contract.ANGLE], u, samples)
-        self._angle.publish(Float64(data=float(x[0])))
-        self._velocity.publish(Float64(data=float(x[1])))
+        publish_float(self._angle, float(x[0]))
+        publish_float(self._velocity, float(x[1]))
         m = obs.monitor
         c = self.health.counters
         c["rejected_inputs"] = obs.rejected

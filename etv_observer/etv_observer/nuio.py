@@ -19,31 +19,43 @@ from etv_design.nuio_design import discretize
 
 
 class NUIO:
-    """Discrete NUIO for the gains of a :class:`etv_design.synthesis.Gains`-like object."""
+    """Discrete NUIO for the gains of a :class:`etv_design.synthesis.Gains`-like object.
+
+    The update runs on plain floats (two states, four rules: numpy costs more than the
+    arithmetic), skipping rules of weight 0, which adds nothing."""
 
     def __init__(self, gains):
         self.gains = gains
         self._membership = gains.membership_functions()
         self._x10 = gains.reduced_params().x10
         self._E = np.asarray(gains.E, dtype=float)[:, 0]
+        self._e1, self._e2 = float(self._E[0]), float(self._E[1])
         self._disc: dict[float, tuple] = {}
         self.v = None
         self.x_hat = np.zeros(2)
         self._y_prev = 0.0
         self.rejected = 0
 
-    def _matrices(self, dt: float):
+    def _matrices(self, dt: float) -> tuple:
+        """Per rule ``(phi00, phi01, phi10, phi11, gu0, gu1, gy0, gy1, gf0, gf1)``."""
         m = self._disc.get(dt)
         if m is None:
             d = discretize(self.gains, dt)
-            m = (d.Phi, d.Gu[:, :, 0], d.Gy[:, :, 0], d.Gf)
+            gu, gy = d.Gu[:, :, 0], d.Gy[:, :, 0]
+            m = tuple(
+                tuple(
+                    float(v)
+                    for v in (*d.Phi[i].ravel(), gu[i, 0], gu[i, 1], gy[i, 0], gy[i, 1], *d.Gf[i])
+                )
+                for i in range(d.Phi.shape[0])
+            )
             self._disc[dt] = m
         return m
 
     def reset(self, y: float, velocity: float = 0.0) -> np.ndarray:
         """Start from ``x_hat = (y, velocity)``."""
         self.x_hat = np.array([float(y), float(velocity)])
-        self.v = self.x_hat + self._E * y
+        self.v = (float(y) + self._e1 * y, float(velocity) + self._e2 * y)
         self._y_prev = float(y)
         return self.x_hat
 
@@ -63,10 +75,15 @@ class NUIO:
             return self.reset(y)
         if dt == 0.0:
             return self.x_hat
-        phi, gu, gy, gf = self._matrices(dt)
-        h = self._membership.weights(np.array([self._y_prev - self._x10, self.x_hat[1]]))
-        rules = phi @ self.v + gu * u_prev + gy * self._y_prev + gf  # (r, n)
-        self.v = h @ rules
-        self.x_hat = self.v - self._E * y
+        y_prev = self._y_prev
+        h = self._membership.weights2(y_prev - self._x10, float(self.x_hat[1]))
+        v0, v1 = self.v
+        n0 = n1 = 0.0
+        for w, (a, b, c, d, gu0, gu1, gy0, gy1, gf0, gf1) in zip(h, self._matrices(dt)):
+            if w:
+                n0 += w * (a * v0 + b * v1 + gu0 * u_prev + gy0 * y_prev + gf0)
+                n1 += w * (c * v0 + d * v1 + gu1 * u_prev + gy1 * y_prev + gf1)
+        self.v = (n0, n1)
+        self.x_hat = np.array((n0 - self._e1 * y, n1 - self._e2 * y))
         self._y_prev = float(y)
         return self.x_hat

@@ -63,7 +63,8 @@ def test_estimate_converges_and_is_invariant_to_the_unknown_input(gains):
 
 def test_discretisation_is_stable_at_1khz(gains):
     obs = NUIO(gains)
-    phi = obs._matrices(DT)[0]
+    phi = [np.reshape(rule[:4], (2, 2)) for rule in obs._matrices(DT)]  # per rule, as run
+    assert len(phi) == 4
     assert max(np.abs(np.linalg.eigvals(m)).max() for m in phi) < 1.0
 
 

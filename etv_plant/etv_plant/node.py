@@ -31,6 +31,7 @@ from etv_ros.diagnostics import ERROR, OK, WARN, Health
 from etv_ros.loop import Input, TickLoop, declare_loop_params, loop_overrides
 from etv_ros.node_params import DataclassParams, Spec
 from etv_ros.qos import topic_qos
+from etv_ros.wire import publish_float
 
 PHYSICAL_SPECS = {
     "J": Spec("plate-side inertia [kg m^2]", 1e-6, 1.0, True),
@@ -203,7 +204,7 @@ class PlantNode(Node):
         for pub, value in zip(
             self._pubs, (y, out.theta, out.omega, out.current, out.voltage_applied, out.disturbance)
         ):
-            pub.publish(Float64(data=value))
+            publish_float(pub, value)
         if watchdog:
             self.health.set(ERROR, "watchdog: no voltage command, driving 0 V")
         elif self.health.counters.get("rejected_commands"):

@@ -175,11 +175,13 @@ class ThrottlePlant:
         n = max(1, math.ceil(dt / self.max_substep - 1e-9))
         h = dt / n
         tau_load = self.dist.load_torque if self.t + 0.5 * dt >= self.dist.load_time else 0.0
-        for _ in range(n):
+        i = 0
+        while i < n:
             if self.stuck:
-                self._substep_stuck(h, u, tau_load)
+                i += self._rest(n - i, h, u, tau_load)
             else:
                 self._substep_free(h, u, tau_load)
+                i += 1
         self.t += dt
 
     def sample(self) -> PlantOutput:
@@ -255,8 +257,36 @@ class ThrottlePlant:
             return True
         return False
 
-    def _substep_stuck(self, h: float, u: float, tau_load: float) -> None:
-        """Resting plate: the current rises exactly; break away at the exact instant."""
+    def _rest(self, count: int, h: float, u: float, tau_load: float) -> int:
+        """A resting plate over up to ``count`` sub-steps of ``h`` at once (while it rests,
+        only the current moves, exactly); returns the sub-steps done. Stops short of the
+        sub-step in which the plate breaks away, and where the drift along ``D1`` would
+        reach ``theta0`` or a stop (the band changes there): those go one by one."""
+        p = self.p
+        d1 = self.dist.d_direction[0] * self.disturbance
+        k = count
+        if d1 != 0.0 and k > 1:
+            if self.theta == p.theta0:
+                k = 1  # leaving the detent narrows the band at once
+            elif d1 > 0.0:
+                edge = p.theta0 if self.theta < p.theta0 else p.theta_max
+                k = min(k, int((edge - self.theta) / d1 / h))
+            else:
+                edge = p.theta0 if self.theta > p.theta0 else p.theta_min
+                k = min(k, int((edge - self.theta) / d1 / h))
+        if k > 1:
+            s = self._breakaway_time(k * h, u, tau_load)[0]
+            if s < k * h:
+                k = int(s / h)
+        if k <= 1:
+            self._substep_stuck(h, u, tau_load)
+            return 1
+        self._substep_stuck(k * h, u, tau_load)
+        return k
+
+    def _breakaway_time(self, h: float, u: float, tau_load: float):
+        """``(s, i_inf, i_lim)``: when within ``h`` the current of a resting plate reaches
+        the edge ``i_lim`` of the band it moves toward (``s = h``: not within ``h``)."""
         p = self.p
         i_inf = u / p.R
         lo, hi = self._band()
@@ -269,6 +299,12 @@ class ThrottlePlant:
             and (i_inf - i_lim) * (i_lim - self.current) >= 0.0
         ):
             s = min(h, p.L / p.R * math.log((self.current - i_inf) / (i_lim - i_inf)))
+        return s, i_inf, i_lim
+
+    def _substep_stuck(self, h: float, u: float, tau_load: float) -> None:
+        """Resting plate: the current rises exactly; break away at the exact instant."""
+        p = self.p
+        s, i_inf, i_lim = self._breakaway_time(h, u, tau_load)
         self.current = i_inf + (self.current - i_inf) * math.exp(-p.R * s / p.L)
         d1 = self.dist.d_direction[0] * self.disturbance
         if d1 != 0.0:

@@ -25,6 +25,7 @@ from etv_ros.entry import run_node
 from etv_ros.loop import TickLoop, declare_loop_params, loop_overrides
 from etv_ros.node_params import DataclassParams, Spec
 from etv_ros.qos import topic_qos
+from etv_ros.wire import publish_float
 
 NODE_NAME = "etv_reference"
 _ANGLE = (-math.pi, math.pi)
@@ -87,7 +88,7 @@ class ReferenceNode(Node):
 
     def _step(self, tick: int, _inputs) -> None:
         angle, clamped = self._reference.value(tick * self._loop.period)
-        self._pub.publish(Float64(data=angle))
+        publish_float(self._pub, angle)
         if clamped:
             self._health.count("clamped")
             if self._health.level != WARN:

@@ -29,6 +29,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import struct
 import sys
 import time
 from collections.abc import Mapping, Sequence
@@ -36,6 +37,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import yaml
+from mcap.records import MessageIndex
 from mcap.writer import CompressionType, IndexType, Writer
 
 VERSION = 9
@@ -242,6 +244,66 @@ def bag_dir_problem(path: Path) -> str | None:
     return None
 
 
+_MESSAGE_HEAD = struct.Struct("<BQHIQQ")
+"""An MCAP Message record up to its data: opcode 0x05, length, channel, sequence, times."""
+
+
+class _BatchWriter(Writer):
+    """mcap's Writer plus :meth:`add_messages`: a batch of one channel's messages in one
+    call (mcap's ``add_message`` builds a record object per message: about 4 x the cost).
+    It fills the same chunk, index and statistics state as ``add_message`` does
+    (mcap 1.x internals; ``test_bag_writer`` checks the files are byte-identical)."""
+
+    def add_messages(self, channel_id: int, messages: Sequence[tuple[int, int, bytes]]) -> None:
+        """Append ``(log_time, publish_time, data)`` messages, ``sequence`` 0; a chunk is
+        closed after the message that takes it past ``chunk_size``, as ``add_message`` does."""
+        limit = self._Writer__chunk_size
+        i = 0
+        while i < len(messages):
+            room = limit - self._Writer__chunk_builder.count
+            j, size = i, 0
+            while j < len(messages) and (j == i or size <= room):
+                size += 31 + len(messages[j][2])
+                j += 1
+            self._append(channel_id, messages[i:j])
+            self._Writer__maybe_finalize_chunk()
+            i = j
+
+    def _append(self, channel_id: int, messages) -> None:
+        chunk = self._Writer__chunk_builder
+        stats = self._Writer__statistics
+        first = min(m[0] for m in messages)
+        last = max(m[0] for m in messages)
+        n = len(messages)
+        stats.message_start_time = (
+            first if stats.message_count == 0 else min(first, stats.message_start_time)
+        )
+        stats.message_end_time = max(last, stats.message_end_time)
+        stats.channel_message_counts[channel_id] += n
+        stats.message_count += n
+        chunk.message_start_time = (
+            first if chunk.num_messages == 0 else min(chunk.message_start_time, first)
+        )
+        chunk.message_end_time = max(chunk.message_end_time, last)
+        index = chunk.message_indices.get(channel_id)
+        if not index:
+            index = chunk.message_indices[channel_id] = MessageIndex(
+                channel_id=channel_id, records=[]
+            )
+        records = index.records
+        buffer = chunk.record_writer._buffer
+        offset = buffer.tell()
+        head = _MESSAGE_HEAD.pack
+        parts = []
+        for log_time, publish_time, data in messages:
+            records.append((log_time, offset))
+            parts.append(head(5, 22 + len(data), channel_id, 0, log_time, publish_time))
+            parts.append(data)
+            offset += 31 + len(data)
+        buffer.write(b"".join(parts))
+        chunk.num_messages += n
+
+
 @dataclass
 class _Topic:
     name: str
@@ -289,7 +351,7 @@ class Rosbag2McapWriter:
         self.file_name = f"{self.path.name}_0.mcap"
         self.path.mkdir(parents=True, exist_ok=True)
         self._stream = open(self.path / self.file_name, "wb")
-        self._writer = Writer(
+        self._writer = _BatchWriter(
             self._stream,
             chunk_size=chunk_size,
             compression=CompressionType.NONE,
@@ -337,6 +399,26 @@ class Rosbag2McapWriter:
             self._start = log_time_ns
         if log_time_ns > self._end:
             self._end = log_time_ns
+        now = time.monotonic()
+        if now >= self._next_flush:
+            self._next_flush = now + self._flush_period
+            self._writer.flush()
+
+    def add_messages(self, topic: str, messages: Sequence[tuple[int, int, bytes]]) -> None:
+        """Append a batch of ``(log_time_ns, publish_time_ns, data)`` messages of one topic,
+        in order; the same bag as :meth:`add_message` once per message."""
+        if self.closed:
+            raise BagWriteError(f"bag {str(self.path)!r} is closed")
+        entry = self._channel_of.get(topic)
+        if entry is None:
+            raise BagWriteError(f"topic {topic!r} was not declared when the bag was opened")
+        if not messages:
+            return
+        self._writer.add_messages(entry.channel_id, messages)
+        entry.count += len(messages)
+        self.message_count += len(messages)
+        self._start = min(self._start, min(m[0] for m in messages))
+        self._end = max(self._end, max(m[0] for m in messages))
         now = time.monotonic()
         if now >= self._next_flush:
             self._next_flush = now + self._flush_period

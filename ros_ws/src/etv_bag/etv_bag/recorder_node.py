@@ -5,17 +5,27 @@ contract QoS. Per message:
 
 * ``log_time`` = this node's clock when the message is taken: ROS time, i.e.
   the simulated ``/clock`` time when ``use_sim_time`` is on (lockstep), else
-  the system (wall) clock. This is what rosbag2 records.
+  the system (wall) clock. This is what rosbag2 records. Messages taken together
+  (one callback's drain, or one poll) share one reading of the clock.
 * ``publish_time`` = the middleware's source timestamp: the publisher's system
   (wall) clock at ``publish()``, whatever ``use_sim_time`` says.
 
 The bag's ``custom_data`` names both clocks (``log_time_clock``: ``ros_time_sim``
 or ``system``; ``publish_time_clock``: ``system``) and, at close, the messages
 missing from each data topic's publisher sequence numbers (``lost_messages``,
-JSON). A callback drains every message waiting on its subscription, so the
-recorder keeps up with 11 topics at 1 kHz. Stopping with SIGINT/SIGTERM (or
-:meth:`Recorder.close`) finalises the bag; a recorder killed outright leaves
-everything up to the last flush readable.
+JSON). Two ways to run it:
+
+* in an executor (the default): a subscription's callback drains every message
+  waiting on it and writes them as one batch;
+* ``polling=True`` (``etv-record`` and ``etv-run``): the node is in no executor; every
+  ``poll_period`` of wall time :meth:`Recorder.poll` takes every waiting message of
+  every topic (and, with sim time, the latest ``/clock``) and writes one batch per
+  topic, so the loop's nodes pay no recorder callback per message and per tick.
+  :meth:`Recorder.start` runs the polls on a thread of their own. The history
+  depth (``contract.QOS.depth`` messages per topic) bounds how late a poll may come.
+
+Stopping with SIGINT/SIGTERM (or :meth:`Recorder.close`) finalises the bag; a
+recorder killed outright leaves everything up to the last flush readable.
 """
 
 from __future__ import annotations
@@ -24,7 +34,9 @@ import argparse
 import importlib
 import inspect
 import json
+import struct
 import sys
+import threading
 import time
 from collections.abc import Mapping
 from pathlib import Path
@@ -34,6 +46,8 @@ from rclpy.clock import Clock, ClockType, JumpThreshold
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.time import Time
 
 from etv_bag.bag_writer import Rosbag2McapWriter, bag_dir_problem, qos_profile
 from etv_core import contract
@@ -77,6 +91,11 @@ def offered_qos(profile) -> list[dict]:
 MATCHED_STATUS = "etv_recorder/matched"
 """Name of the recorder's status on ``contract.RECORDER_STATUS`` (publishers matched per topic)."""
 MATCHED_PERIOD = 0.2  # [s] wall clock
+POLL_PERIOD = 0.005
+"""[s] wall clock between polls: 5 messages per topic at 1 kHz realtime, a batch of
+tens of ticks in lockstep, far below the history depth of 1000 messages."""
+_CLOCK_CDR = struct.Struct("<iI")
+"""``builtin_interfaces/Time`` (sec, nanosec) after the 4-byte CDR header of a Clock."""
 
 
 def default_bag_dir(root: str = "bags") -> Path:
@@ -92,7 +111,8 @@ class Recorder(Node):
     bring-up's ``loop_rate_hz``, which ``etv-bag`` uses for lockstep time). Counts of
     recorded messages are in :attr:`counts` (also :meth:`recorded`); gaps seen
     in the publishers' sequence numbers on single-publisher topics (every data
-    topic) are in :attr:`lost`.
+    topic) are in :attr:`lost`. ``polling=True``: never add the node to an
+    executor; call :meth:`poll` or :meth:`start` (see the module docstring).
     """
 
     def __init__(
@@ -106,11 +126,15 @@ class Recorder(Node):
         chunk_size: int = 128 * 1024,
         flush_period: float = 0.5,
         custom_data: Mapping[str, str] | None = None,
+        polling: bool = False,
+        poll_period: float = POLL_PERIOD,
     ):
         overrides = (
             [] if use_sim_time is None else [Parameter("use_sim_time", value=bool(use_sim_time))]
         )
         super().__init__(node_name, context=context, parameter_overrides=overrides)
+        if not poll_period > 0.0:
+            raise ValueError(f"poll_period must be > 0, got {poll_period!r}")
         self.topics = dict(contract.TOPIC_TYPES if topics is None else topics)
         sim = self.get_parameter("use_sim_time").value
         custom = {
@@ -129,10 +153,19 @@ class Recorder(Node):
         self.bag_dir = self._writer.path
         self.counts: dict[str, int] = {t: 0 for t in self.topics}
         self.lost: dict[str, int] = {t: 0 for t in self.topics}
+        self.polling = polling
+        self.poll_period = float(poll_period)
+        self.polls = 0
         self._single_publisher = set(contract.DATA_TOPICS) | {contract.CLOCK_TOPIC}
         self._last_seq: dict[str, int] = {}
         self._subs = {}
-        self._now = self._receive_clock()
+        self._thread = None
+        self._stop = threading.Event()
+        self.error: BaseException | None = None  # what ended the polling thread, if anything
+        if polling:
+            self._now, self._clock_sub = self._polled_clock(sim)
+        else:
+            self._now, self._clock_sub = self._receive_clock(), None
         for topic, type_name in self.topics.items():
             holder: list = []
             holder.append(
@@ -145,15 +178,19 @@ class Recorder(Node):
                 )
             )
             self._subs[topic] = holder[0]
-        self._flush_timer = self.create_timer(
-            flush_period, self.flush, clock=Clock(clock_type=ClockType.STEADY_TIME)
-        )
+        if sim and polling and self._clock_sub is None:
+            self._clock_sub = self._subs[contract.CLOCK_TOPIC]
         self._matched_pub = self.create_publisher(
             DiagnosticArray, contract.RECORDER_STATUS, topic_qos()
         )
-        self._matched_timer = self.create_timer(
-            MATCHED_PERIOD, self._publish_matched, clock=Clock(clock_type=ClockType.STEADY_TIME)
-        )
+        self._flush_period = float(flush_period)
+        self._next_flush = self._next_matched = time.monotonic()
+        if not polling:
+            steady = Clock(clock_type=ClockType.STEADY_TIME)
+            self._flush_timer = self.create_timer(flush_period, self.flush, clock=steady)
+            self._matched_timer = self.create_timer(
+                MATCHED_PERIOD, self._publish_matched, clock=steady
+            )
         self.get_logger().info(f"recording {len(self.topics)} topics into {self.bag_dir}")
 
     def _receive_clock(self):
@@ -178,38 +215,120 @@ class Recorder(Node):
         )
         return lambda: cached[0]
 
-    def _make_callback(self, topic: str, holder: list):
-        add = self._writer.add_message
-        now = self._now
-        track = topic in self._single_publisher
+    def _polled_clock(self, sim: bool):
+        """``now()`` and the raw ``/clock`` subscription a poll reads it from (sim time; the
+        recorded one when ``/clock`` is recorded), instead of the node's TimeSource."""
+        if not sim:
+            return time.time_ns, None
+        from etv_ros.clock_dispatch import detach_time_source
 
-        def record(data: bytes, info: dict) -> None:
-            add(topic, data, now(), info["source_timestamp"])
-            if track:
+        detach_time_source(self)  # no one spins it: the polls read /clock themselves
+        self._sim_ns = self.get_clock().now().nanoseconds
+        sub = None
+        if contract.CLOCK_TOPIC not in self.topics:
+            sub = self.create_subscription(
+                _message_class(contract.CLOCK),
+                contract.CLOCK_TOPIC,
+                lambda *_: None,
+                QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT),
+                raw=True,
+            )
+        return (lambda: self._sim_ns), sub
+
+    def _record(self, topic: str, taken: list) -> None:
+        """Write ``taken`` ``(data, info)`` messages of ``topic``, all stamped now."""
+        now = self._now()
+        self._writer.add_messages(topic, [(now, info["source_timestamp"], d) for d, info in taken])
+        self.counts[topic] += len(taken)
+        if topic in self._single_publisher:
+            last = self._last_seq.get(topic)
+            lost = 0
+            for _, info in taken:
                 seq = info.get("publication_sequence_number")
-                if seq is not None:
-                    last = self._last_seq.get(topic)
-                    if last is not None and seq > last + 1:
-                        self.lost[topic] += seq - last - 1
-                    self._last_seq[topic] = seq
-            self.counts[topic] += 1
+                if seq is None:
+                    continue
+                if last is not None and seq > last + 1:
+                    lost += seq - last - 1
+                last = seq
+            if last is not None:
+                self._last_seq[topic] = last
+            if lost:
+                self.lost[topic] += lost
 
+    @staticmethod
+    def _take(sub, taken: list) -> list:
+        with sub.handle:
+            take = sub.handle.take_message
+            while True:
+                message = take(sub.msg_type, True)
+                if message is None:
+                    return taken
+                taken.append(message)
+
+    def _make_callback(self, topic: str, holder: list):
         def on_message(*args) -> None:
             if self._writer.closed:
                 return
-            record(*(args[0] if len(args) == 1 else args))
-            sub = holder[0]
-            with sub.handle:
-                while True:
-                    taken = sub.handle.take_message(sub.msg_type, True)
-                    if taken is None:
-                        return
-                    record(*taken)
+            first = args[0] if len(args) == 1 else args
+            self._record(topic, self._take(holder[0], [first]))
 
         # rclpy picks "with MessageInfo" from the signature; the executors then call
         # cb(msg, info) (SingleThreadedExecutor) or cb((msg, info)) (EventsExecutor, 7.1.6).
         on_message.__signature__ = _WITH_INFO
         return on_message
+
+    def poll(self) -> int:
+        """Take and write everything waiting (polling mode); returns the messages taken."""
+        if self._writer.closed:
+            return 0
+        self.polls += 1
+        if self._clock_sub is not None:
+            clocks = self._take(self._clock_sub, [])
+            if clocks:
+                sec, nanosec = _CLOCK_CDR.unpack_from(clocks[-1][0], 4)
+                self._sim_ns = sec * 1_000_000_000 + nanosec
+                self.get_clock().set_ros_time_override(Time(nanoseconds=self._sim_ns))
+                if contract.CLOCK_TOPIC in self._subs:
+                    self._record(contract.CLOCK_TOPIC, clocks)
+        n = 0
+        for topic, sub in self._subs.items():
+            if sub is self._clock_sub:
+                continue
+            taken = self._take(sub, [])
+            if taken:
+                self._record(topic, taken)
+                n += len(taken)
+        now = time.monotonic()
+        if now >= self._next_matched:
+            self._next_matched = now + MATCHED_PERIOD
+            self._publish_matched()
+        if now >= self._next_flush:
+            self._next_flush = now + self._flush_period
+            self.flush()
+        return n
+
+    def start(self) -> None:
+        """Poll every ``poll_period`` on a thread of its own until :meth:`close`."""
+        if not self.polling:
+            raise RuntimeError("Recorder.start needs polling=True")
+        if self._thread is None:
+            self._thread = threading.Thread(
+                target=self._poll_loop, name="etv-recorder", daemon=True
+            )
+            self._thread.start()
+
+    def poll_until(self, running) -> None:
+        """Poll every ``poll_period`` in this thread while ``running()``."""
+        while running():
+            self.poll()
+            time.sleep(self.poll_period)
+
+    def _poll_loop(self) -> None:
+        try:
+            while not self._stop.wait(self.poll_period):
+                self.poll()
+        except Exception as exc:  # the context went down under us: stop, say why
+            self.error = exc
 
     def recorded(self, topic: str | None = None) -> int:
         """Messages recorded on ``topic``, or in total."""
@@ -237,15 +356,24 @@ class Recorder(Node):
         self._writer.flush()
 
     def close(self) -> None:
-        """Finalise the bag (summary, footer, final metadata.yaml). Idempotent."""
-        if not self._writer.closed:
+        """Stop polling, take what is left, finalise the bag (summary, footer, final
+        metadata.yaml). Idempotent."""
+        if self._thread is not None:
+            self._stop.set()
+            self._thread.join()
+            self._thread = None
+        if self._writer.closed:
+            return
+        if self.polling and self.context.ok():
+            self.poll()
+        if not self.polling:
             self._flush_timer.cancel()
-            self._writer.custom_data["lost_messages"] = json.dumps(
-                {t: self.lost[t] for t in self.topics if t in self._single_publisher}
-            )
-            self._writer.close()
-            if self.context.ok():
-                self.get_logger().info(f"bag {self.bag_dir} closed: {self.recorded()} messages")
+        self._writer.custom_data["lost_messages"] = json.dumps(
+            {t: self.lost[t] for t in self.topics if t in self._single_publisher}
+        )
+        self._writer.close()
+        if self.context.ok():
+            self.get_logger().info(f"bag {self.bag_dir} closed: {self.recorded()} messages")
 
     def destroy_node(self):
         self.close()
@@ -330,8 +458,10 @@ def main(argv: list[str] | None = None) -> int:
             chunk_size=opts.chunk_size,
             flush_period=opts.flush_period,
             custom_data=custom,
+            polling=True,
         ),
         argv,
+        spin=Recorder.poll_until,
     )
 
 

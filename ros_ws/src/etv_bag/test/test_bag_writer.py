@@ -310,3 +310,31 @@ def test_errors(tmp_path):
     writer.flush()  # no-op once closed
     with pytest.raises(BagWriteError, match="closed"):
         writer.add_message(contract.ANGLE, b"", 0, 0)
+
+
+def test_batches_write_the_same_file_as_single_messages(tmp_path):
+    """add_messages (the recorder's batch path) = add_message per message, byte for byte,
+    also when a batch crosses chunk boundaries."""
+    batches = {
+        topic: [
+            (1_000_000 * k + 5, 2_000_000_000 + k, serialize_message(Float64(data=k + i / 10)))
+            for k in range(300)
+        ]
+        for i, topic in enumerate(contract.DATA_TOPICS)
+    }
+    files = []
+    for name, batched in (("single", False), ("batched", True)):
+        with Rosbag2McapWriter(
+            tmp_path / name / "bag", TOPICS, chunk_size=2048, flush_period=1e6
+        ) as writer:
+            for start in range(0, 300, 70):
+                for topic, messages in batches.items():
+                    part = messages[start : start + 70]
+                    if batched:
+                        writer.add_messages(topic, part)
+                    else:
+                        for log, pub, data in part:
+                            writer.add_message(topic, data, log, pub)
+        files.append((tmp_path / name / "bag" / "bag_0.mcap").read_bytes())
+    assert files[0] == files[1]
+    assert read_bag(tmp_path / "batched" / "bag").topics[contract.ANGLE].count == 300

@@ -37,6 +37,7 @@ _OUTPUT = {
 }
 START_TIMEOUT = 30.0  # [s] for discovery of every node
 STALL_TIMEOUT = 10.0  # [s] a lockstep tick that takes longer aborts the run
+SPIN_SLICE = 0.25  # [s] the lockstep drive loop checks progress and the processes this often
 
 
 class RunError(RuntimeError):
@@ -54,6 +55,8 @@ class RunResult:
     sim_time: float
     wall_time: float
     recorded: dict = field(default_factory=dict)
+    cpu_time: float | None = None
+    """CPU seconds of this process (every thread) over the run; None for ``many``."""
 
     @property
     def speed(self) -> float:
@@ -223,16 +226,18 @@ def run_in_process(
                     context=ctx, lockstep=lockstep, parameter_overrides=_to_ros_params(values)
                 )
             )
-        recorder = Recorder(
+        recorder = Recorder(  # in no executor: it polls on its own thread
             str(out),
             context=ctx,
             use_sim_time=lockstep,
             custom_data=bag_custom_data(scenario, "lockstep" if lockstep else "realtime"),
+            polling=True,
         )
-        nodes.append(recorder)
         executor = make_executor(ctx)
         for node in nodes:
             executor.add_node(node)
+        nodes.append(recorder)
+        recorder.start()
         show = _Progress(scenario.duration, progress)
         if lockstep:
             master = ClockMaster(
@@ -243,17 +248,17 @@ def run_in_process(
             )
             executor.add_node(master)
             _wait_matched(executor, nodes + [master], time.monotonic() + START_TIMEOUT)
-            t0 = time.monotonic()
+            t0, cpu0 = time.monotonic(), time.process_time()
             ticks = _drive_lockstep(executor, master, show)
         else:
             _wait_matched(executor, nodes, time.monotonic() + START_TIMEOUT)
-            t0 = time.monotonic()
+            t0, cpu0 = time.monotonic(), time.process_time()
             end = t0 + scenario.duration
             while time.monotonic() < end:
                 executor.spin_once(timeout_sec=0.005)
                 show(time.monotonic() - t0)
             ticks = None
-        wall = time.monotonic() - t0
+        wall, cpu = time.monotonic() - t0, time.process_time() - cpu0
         published = _published_counts(nodes)
         _drain(executor, recorder, published)
         show(scenario.duration if lockstep else wall, force=True)
@@ -266,6 +271,7 @@ def run_in_process(
             scenario.duration if lockstep else wall,
             wall,
             dict(recorder.counts),
+            cpu,
         )
     finally:
         if executor is not None:
@@ -289,8 +295,8 @@ def _drive_lockstep(executor, master, show, check=lambda: None) -> int:
     is pending (e.g. that the node processes are alive). Returns the ticks answered."""
     master.start()
     last, last_change = -1, time.monotonic()
-    while not master.done:
-        executor.spin_once(timeout_sec=0.1)
+    while not master.done:  # callbacks run in rclpy's C++ loop; back here every SPIN_SLICE
+        executor.spin_until_future_complete(master.finished, timeout_sec=SPIN_SLICE)
         if master.answered != last:
             last, last_change = master.answered, time.monotonic()
         else:
@@ -388,9 +394,9 @@ def run_processes(
                 answer_topic=_answer_topic(scenario),
             )
             executor.add_node(master)
-            # each lockstep node: TickLoop + TimeSource on /clock; the recorder: TimeSource
+            # one /clock subscription per process (etv_ros.clock_dispatch; the recorder's own)
             matched = _RecorderMatched(master, _produced_topics(scenario))
-            while master.clock_subscribers() < 2 * n_nodes + 1 or not matched.all:
+            while master.clock_subscribers() < n_nodes + 1 or not matched.all:
                 _check_alive(procs)
                 if time.monotonic() > deadline:
                     raise RunError(

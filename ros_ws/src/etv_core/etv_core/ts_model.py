@@ -100,6 +100,21 @@ class Membership:
         sets = {1: p, -1: m}
         return np.stack([sets[s1][..., 0] * sets[s2][..., 1] for s1, s2 in RULE_SIGNS], axis=-1)
 
+    def weights2(self, z1: float, z2: float) -> tuple[float, float, float, float]:
+        """:meth:`weights` of one premise pair, in plain floats (the 1 kHz cores: no
+        numpy on two numbers). Crisp weights are the same bits as :meth:`weights`."""
+        if z1 != z1 or z2 != z2:
+            raise ParameterError("premise z must not be NaN")
+        if self.kind == "crisp":
+            p1 = 1.0 if z1 > 0.0 else (0.0 if z1 < 0.0 else 0.5)
+            p2 = 1.0 if z2 > 0.0 else (0.0 if z2 < 0.0 else 0.5)
+            m1, m2 = 1.0 - p1, 1.0 - p2
+        else:
+            t1, t2 = math.tanh(z1 / self.width[0]), math.tanh(z2 / self.width[1])
+            p1, p2 = 0.5 * (1.0 + t1), 0.5 * (1.0 + t2)
+            m1, m2 = 0.5 * (1.0 - t1), 0.5 * (1.0 - t2)
+        return (m1 * m2, p1 * m2, m1 * p2, p1 * p2)  # RULE_SIGNS order
+
 
 @dataclass(frozen=True, eq=False)
 class TSModel:

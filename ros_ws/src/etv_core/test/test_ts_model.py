@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -163,3 +165,17 @@ def test_model_validates_shapes_and_is_read_only():
         TSModel("offset", m.A, m.B[:, :1, :], m.C, m.D, m.f, m.x_eq, m.params)
     with pytest.raises(ValueError):
         m.A[0, 0, 0] = 1.0
+
+
+@pytest.mark.parametrize("membership", [CRISP, SMOOTH], ids=["crisp", "smooth"])
+def test_scalar_weights_equal_the_array_ones(membership):
+    rng = np.random.default_rng(3)
+    zs = [(0.0, 0.0), (0.0, -2.0), (0.3, 0.0)] + [tuple(z) for z in rng.normal(0, 0.02, (50, 2))]
+    for z in zs:
+        got = membership.weights2(*z)
+        if membership.kind == "crisp":
+            assert list(got) == membership.weights(z).tolist()
+        else:
+            np.testing.assert_allclose(got, membership.weights(z), rtol=1e-15, atol=1e-16)
+    with pytest.raises(ParameterError):
+        membership.weights2(math.nan, 0.0)

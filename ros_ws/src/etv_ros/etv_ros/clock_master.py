@@ -11,6 +11,7 @@ from __future__ import annotations
 import time
 
 from rclpy.node import Node
+from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
@@ -36,6 +37,8 @@ class ClockMaster(Node):
         self.published = 0  # ticks published so far
         self.answered = 0  # ticks answered so far
         self.started_wall = None
+        self.finished = Future()
+        """Done once every tick is answered (``executor.spin_until_future_complete`` on it)."""
         self._pub = self.create_publisher(Clock, contract.CLOCK_TOPIC, clock_qos())
         self._sub = self.create_subscription(Float64, answer_topic, self._on_answer, topic_qos())
 
@@ -68,3 +71,5 @@ class ClockMaster(Node):
         self.answered += 1
         if self.answered == self.published:
             self._publish_next()
+        if self.answered >= self.ticks and not self.finished.done():
+            self.finished.set_result(self.answered)

@@ -9,10 +9,13 @@ from collections.abc import Callable
 from etv_ros.env import prepare_ros_env
 
 
-def run_node(make_node: Callable, args: list[str] | None = None) -> int:
+def run_node(
+    make_node: Callable, args: list[str] | None = None, spin: Callable | None = None
+) -> int:
     """Init rclpy, build the node, spin until Ctrl-C or shutdown, and clean up.
 
-    ``make_node(args)`` gets the non-ROS arguments. Bad params files, bad ROS
+    ``make_node(args)`` gets the non-ROS arguments; ``spin(node, running)``, if given,
+    replaces the executor (it returns once ``running()`` is false). Bad params files, bad ROS
     arguments and domain errors while building the node (bad parameters or
     files) are printed as one line, exit code 2.
     """
@@ -44,10 +47,13 @@ def run_node(make_node: Callable, args: list[str] | None = None) -> int:
     node = None
     try:
         node = make_node(rclpy.utilities.remove_ros_args(argv)[1:])
-        executor = make_executor()
-        executor.add_node(node)
-        while rclpy.ok() and not stop:
-            executor.spin_once(timeout_sec=0.1)
+        if spin is not None:
+            spin(node, lambda: rclpy.ok() and not stop)
+        else:
+            executor = make_executor()
+            executor.add_node(node)
+            while rclpy.ok() and not stop:
+                executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, TypeError, OSError, ParameterException) as exc:

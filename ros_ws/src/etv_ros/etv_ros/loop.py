@@ -37,7 +37,7 @@ from dataclasses import dataclass
 from std_msgs.msg import Float64
 
 from etv_core import contract
-from etv_ros.qos import clock_qos, topic_qos
+from etv_ros.qos import topic_qos
 from etv_ros.timing import TickTiming
 
 MAX_CATCHUP_TICKS = 100
@@ -137,12 +137,10 @@ class TickLoop:
             node.create_subscription(Float64, i.topic, self._make_cb(i.topic), topic_qos())
             for i in self._inputs
         ]
-        if lockstep:
-            from rosgraph_msgs.msg import Clock
+        if lockstep:  # the process's one /clock subscription also sets the node's sim time
+            from etv_ros.clock_dispatch import ClockDispatch
 
-            self._clock_sub = node.create_subscription(
-                Clock, contract.CLOCK_TOPIC, self._on_clock, clock_qos()
-            )
+            ClockDispatch.join(node, self._on_clock)
             self._timer = None
         else:
             self._timer = node.create_timer(self.period, self._on_timer)
@@ -174,9 +172,8 @@ class TickLoop:
         self.tick += 1
         timing.end()
 
-    def _on_clock(self, msg) -> None:
-        t = msg.clock.sec + msg.clock.nanosec * 1e-9
-        tick = int(round(t / self.period))
+    def _on_clock(self, ns: int) -> None:
+        tick = int(round(ns * 1e-9 / self.period))
         if tick - max(self.tick, self._clock_tick) > MAX_CATCHUP_TICKS:
             self.clock_jumps += 1
             self.tick = tick

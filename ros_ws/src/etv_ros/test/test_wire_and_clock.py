@@ -1,0 +1,90 @@
+"""The raw Float64 bytes and the one-per-process /clock dispatch."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.time import Time
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64
+
+from etv_core import contract
+from etv_ros.clock_dispatch import ClockDispatch
+from etv_ros.entry import make_executor
+from etv_ros.env import prepare_ros_env
+from etv_ros.qos import clock_qos
+from etv_ros.wire import float64_cdr
+
+
+@pytest.mark.parametrize("value", [0.0, -0.0, 1.5, -12.0, 1e-300, math.pi, math.inf])
+def test_float64_bytes_are_rclpys_serialisation(value):
+    assert float64_cdr(value) == serialize_message(Float64(data=value))
+    assert deserialize_message(float64_cdr(value), Float64).data == value
+
+
+def test_nan_round_trips():
+    assert math.isnan(deserialize_message(float64_cdr(math.nan), Float64).data)
+
+
+@pytest.fixture
+def context():
+    import os
+
+    prepare_ros_env()
+    lo = int(os.environ.get("ETV_TEST_DOMAINS", "100-189").partition("-")[0])
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=lo + os.getpid() % 10)
+    try:
+        yield ctx
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
+def _sim_node(name, ctx):
+    from rclpy.parameter import Parameter
+
+    return rclpy.create_node(
+        name, context=ctx, parameter_overrides=[Parameter("use_sim_time", value=True)]
+    )
+
+
+def test_one_clock_subscription_feeds_every_member(context):
+    a, b = _sim_node("etv_test_a", context), _sim_node("etv_test_b", context)
+    ticks = {"a": [], "b": []}
+    ClockDispatch.join(a, ticks["a"].append)
+    dispatch = ClockDispatch.join(b, ticks["b"].append)
+    src = rclpy.create_node("etv_test_clock_src", context=context)
+    pub = src.create_publisher(Clock, contract.CLOCK_TOPIC, clock_qos())
+    ex = make_executor(context)
+    for n in (a, b, src):
+        ex.add_node(n)
+    try:
+        deadline = time.monotonic() + 20
+        while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.05)
+        assert pub.get_subscription_count() == 1  # the nodes' TimeSources do not subscribe
+        pub.publish(Clock(clock=Time(nanoseconds=2_500_000_000).to_msg()))
+        while not ticks["b"] and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.05)
+        assert ticks == {"a": [2_500_000_000], "b": [2_500_000_000]}
+        assert a.get_clock().now().nanoseconds == b.get_clock().now().nanoseconds == 2_500_000_000
+        a.destroy_node()  # the host goes: the subscription moves to b
+        c = _sim_node("etv_test_c", context)
+        ClockDispatch.join(c)
+        ex.add_node(c)
+        assert dispatch.members == 2
+        assert c.get_clock().now().nanoseconds == 2_500_000_000  # the latest time at once
+        while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.05)
+        pub.publish(Clock(clock=Time(nanoseconds=3_000_000_000).to_msg()))
+        while len(ticks["b"]) < 2 and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.05)
+        assert ticks["b"] == [2_500_000_000, 3_000_000_000] and ticks["a"] == [2_500_000_000]
+        assert c.get_clock().now().nanoseconds == 3_000_000_000
+    finally:
+        ex.shutdown()
