@@ -3,9 +3,13 @@
 Runs the paper scenario (10 s simulated at 1 kHz) in lockstep with every node and the
 recorder (``etv-run --mode lockstep``), in one process and, with ``--processes many``,
 each node its own process; then the same closed loop on the pure cores without ROS
-(:func:`etv_bringup.simulate.simulate`, bit-for-bit the same signals). Prints the speeds,
-their ratio, and whether the goal (>= 5 x real time) is met. Wall time counts from
-the first tick to the last answer (start-up and discovery excluded).
+(:func:`etv_bringup.simulate.simulate`, bit-for-bit the same signals): the bound the ROS
+run is measured against, in the same run. Prints the speeds, their ratio, and whether
+the goal (>= 5 x real time) is met. Wall time counts from the first tick to the last
+answer (start-up and discovery excluded). Beside the wall-clock speed, the CPU time
+of the process over the same span (every thread: nodes, recorder) per tick, and the
+speed that CPU time alone would allow (what an unloaded core would give): on a
+shared machine the wall-clock figure also counts the time other work held the CPU.
 
 Run: .venv/bin/python benchmarks/bench_lockstep.py [--duration 10] [--repeats 3]
      [--processes one|many|both]
@@ -29,7 +33,12 @@ def main(argv=None) -> int:
     ap.add_argument("--duration", type=float, default=10.0, help="simulated seconds (default 10)")
     ap.add_argument("--repeats", type=int, default=3, help="repeats; medians reported")
     ap.add_argument("--processes", choices=("one", "many", "both"), default="both")
-    ap.add_argument("--domain-id", type=int, default=100 + os.getpid() % 90)
+    ap.add_argument(
+        "--domain-id",
+        type=int,
+        default=int(os.environ.get("ROS_DOMAIN_ID") or 100 + os.getpid() % 90),
+        help="ROS domain id (default $ROS_DOMAIN_ID, else 100 + pid %% 90)",
+    )
     args = ap.parse_args(argv)
 
     from etv_ros.env import prepare_ros_env
@@ -44,7 +53,8 @@ def main(argv=None) -> int:
     layouts = ["one", "many"] if args.processes == "both" else [args.processes]
     tmp = Path(tempfile.mkdtemp(prefix="etv-bench-lockstep-"))
     speeds = {layout: [] for layout in layouts}
-    core_speeds = []
+    cpu_speeds = {layout: [] for layout in layouts}
+    core_speeds, core_cpu_speeds = [], []
     try:
         gains = None
         for i in range(args.repeats):
@@ -58,36 +68,51 @@ def main(argv=None) -> int:
                     progress=False,
                 )
                 speeds[layout].append(result.speed)
+                cpu = ""
+                if result.cpu_time:
+                    cpu_speeds[layout].append(result.sim_time / result.cpu_time)
+                    cpu = (
+                        f", CPU {1e6 * result.cpu_time / result.ticks:.0f} us per tick "
+                        f"= {cpu_speeds[layout][-1]:.2f} x on CPU time"
+                    )
                 print(
                     f"  ROS lockstep, processes={layout}: {result.sim_time:.1f} s simulated in "
                     f"{result.wall_time:.2f} s wall = {result.speed:.2f} x real time "
-                    f"({result.ticks} ticks)",
+                    f"({result.ticks} ticks{cpu})",
                     flush=True,
                 )
                 gains = gains or load_gains(result.bag / "gains.yaml")
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             simulate(scenario, gains)
-            wall = time.perf_counter() - t0
+            wall, cpu = time.perf_counter() - t0, time.process_time() - c0
             core_speeds.append(scenario.duration / wall)
+            core_cpu_speeds.append(scenario.duration / cpu)
             print(
                 f"  pure cores (no ROS): {scenario.duration:.1f} s simulated in {wall:.2f} s "
-                f"wall = {core_speeds[-1]:.2f} x real time",
+                f"wall = {core_speeds[-1]:.2f} x real time ({core_cpu_speeds[-1]:.2f} x on "
+                "CPU time)",
                 flush=True,
             )
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     core = statistics.median(core_speeds)
+    core_cpu = statistics.median(core_cpu_speeds)
     print(
         f"lockstep, paper scenario ({args.duration:g} s at {scenario.rate_hz:g} Hz), "
         f"median of {args.repeats}:"
     )
     for layout in layouts:
         s = statistics.median(speeds[layout])
+        on_cpu = (
+            f", {statistics.median(cpu_speeds[layout]):.2f} x on CPU time"
+            if cpu_speeds[layout]
+            else ""
+        )
         print(
-            f"  ROS, processes={layout:<5} {s:6.2f} x real time   "
+            f"  ROS, processes={layout:<5} {s:6.2f} x real time{on_cpu}   "
             f"(goal >= {GOAL:g}: {'met' if s >= GOAL else 'NOT met'})"
         )
-    print(f"  pure cores         {core:6.2f} x real time")
+    print(f"  pure cores         {core:6.2f} x real time, {core_cpu:.2f} x on CPU time")
     for layout in layouts:
         s = statistics.median(speeds[layout])
         print(
@@ -95,6 +120,9 @@ def main(argv=None) -> int:
             f"(ROS adds {1e3 / s - 1e3 / core:.0f} us per 1 ms tick to the cores' "
             f"{1e3 / core:.0f} us)"
         )
+        if cpu_speeds[layout]:
+            c = statistics.median(cpu_speeds[layout])
+            print(f"  ratio ROS/cores on CPU time, processes={layout}: {c / core_cpu:.2f}")
     return 0
 
 

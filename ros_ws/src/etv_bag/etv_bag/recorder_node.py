@@ -240,20 +240,14 @@ class Recorder(Node):
         now = self._now()
         self._writer.add_messages(topic, [(now, info["source_timestamp"], d) for d, info in taken])
         self.counts[topic] += len(taken)
-        if topic in self._single_publisher:
-            last = self._last_seq.get(topic)
-            lost = 0
-            for _, info in taken:
-                seq = info.get("publication_sequence_number")
-                if seq is None:
-                    continue
-                if last is not None and seq > last + 1:
-                    lost += seq - last - 1
-                last = seq
-            if last is not None:
-                self._last_seq[topic] = last
-            if lost:
-                self.lost[topic] += lost
+        if topic in self._single_publisher:  # one publisher: its sequence numbers count up by 1
+            first = taken[0][1].get("publication_sequence_number")
+            last = taken[-1][1].get("publication_sequence_number")
+            if first is None or last is None:
+                return
+            before = self._last_seq.get(topic, first - 1)
+            self.lost[topic] += max(0, last - before - len(taken))
+            self._last_seq[topic] = last
 
     @staticmethod
     def _take(sub, taken: list) -> list:

@@ -40,7 +40,9 @@ class ClockMaster(Node):
         self.finished = Future()
         """Done once every tick is answered (``executor.spin_until_future_complete`` on it)."""
         self._pub = self.create_publisher(Clock, contract.CLOCK_TOPIC, clock_qos())
-        self._sub = self.create_subscription(Float64, answer_topic, self._on_answer, topic_qos())
+        self._sub = self.create_subscription(
+            Float64, answer_topic, self._on_answer, topic_qos(), raw=True
+        )
 
     @property
     def done(self) -> bool:
@@ -67,7 +69,7 @@ class ClockMaster(Node):
         self._pub.publish(msg)
         self.published += 1
 
-    def _on_answer(self, _msg: Float64) -> None:
+    def _on_answer(self, _data: bytes) -> None:
         self.answered += 1
         if self.answered == self.published:
             self._publish_next()

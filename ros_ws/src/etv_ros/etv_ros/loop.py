@@ -39,6 +39,7 @@ from std_msgs.msg import Float64
 from etv_core import contract
 from etv_ros.qos import topic_qos
 from etv_ros.timing import TickTiming
+from etv_ros.wire import float64_value
 
 MAX_CATCHUP_TICKS = 100
 """A ``/clock`` jump beyond this many ticks is skipped over (counted in ``clock_jumps``)."""
@@ -134,7 +135,9 @@ class TickLoop:
         self.clock_jumps = 0
         self.timing = None if lockstep else TickTiming(self.period)
         self._subs = [
-            node.create_subscription(Float64, i.topic, self._make_cb(i.topic), topic_qos())
+            node.create_subscription(
+                Float64, i.topic, self._make_cb(i.topic), topic_qos(), raw=True
+            )
             for i in self._inputs
         ]
         if lockstep:  # the process's one /clock subscription also sets the node's sim time
@@ -148,17 +151,18 @@ class TickLoop:
     def _make_cb(self, topic: str):
         lag = next(i.lag for i in self._inputs if i.topic == topic)
 
-        def cb(msg: Float64) -> None:
+        def cb(data: bytes) -> None:  # raw: the CDR bytes, no Float64 object built
+            value = float64_value(data)
             self.received[topic] += 1
             if self.lockstep:
                 if self.received[topic] - 1 + lag > self._clock_tick + 1:
                     self.extra[topic] += 1
-                self._queues[topic].append(msg.data)
+                self._queues[topic].append(value)
                 self._try_fire()
             else:
                 if self.received[topic] - self._at_tick[topic] > 1:
                     self.extra[topic] += 1
-                self._latest[topic] = msg.data
+                self._latest[topic] = value
 
         return cb
 

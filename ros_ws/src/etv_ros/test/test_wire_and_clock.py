@@ -18,13 +18,20 @@ from etv_ros.clock_dispatch import ClockDispatch
 from etv_ros.entry import make_executor
 from etv_ros.env import prepare_ros_env
 from etv_ros.qos import clock_qos
-from etv_ros.wire import float64_cdr
+from etv_ros.wire import float64_cdr, float64_value
 
 
 @pytest.mark.parametrize("value", [0.0, -0.0, 1.5, -12.0, 1e-300, math.pi, math.inf])
 def test_float64_bytes_are_rclpys_serialisation(value):
     assert float64_cdr(value) == serialize_message(Float64(data=value))
     assert deserialize_message(float64_cdr(value), Float64).data == value
+    assert float64_value(serialize_message(Float64(data=value))) == value
+
+
+def test_big_endian_float64_is_read():
+    import struct
+
+    assert float64_value(b"\x00\x00\x00\x00" + struct.pack(">d", -2.25)) == -2.25
 
 
 def test_nan_round_trips():
