@@ -4,8 +4,11 @@ Runs the paper scenario's closed loop on the cores in the lockstep tick order
 (:func:`etv_bringup.simulate.simulate`'s order) and times every call: plant step +
 sample, reference, observer update (the NUIO alone and behind the input checks and
 residual monitor the node runs), controller update (the PDC alone and behind the
-safe-fallback layer). Prints median, p99 and mean per call, and the ticks per
-second the cores allow end to end.
+safe-fallback layer). Prints median, p99 and mean per call, the ticks per
+second the cores allow end to end, and the closed loop as the lockstep bound runs it
+(:func:`etv_bringup.simulate.simulate`, untimed inside) in wall-clock and CPU time
+against the goal (>= 15 x real time). On a shared machine the means and the wall
+clock include the time other work held the CPU; medians and CPU time mostly do not.
 
 Run: .venv/bin/python benchmarks/bench_cores.py [--seconds 10] [--repeats 3]
 """
@@ -17,6 +20,8 @@ import statistics
 import time
 
 import numpy as np
+
+GOAL = 15.0
 
 
 def one_run(seconds: float, gains, scenario):
@@ -109,9 +114,28 @@ def main(argv=None) -> int:
         mean = statistics.median(float(np.mean(r[name])) for r in runs)
         print(f"  {name:<40}{med:9.1f}{p99:9.1f}{mean:9.1f}")
     total = statistics.median(float(np.mean(r["tick total"])) for r in runs)
+    median_total = statistics.median(float(np.median(r["tick total"])) for r in runs)
     print(
         f"closed loop on the cores: {1e6 / total:,.0f} ticks/s = {1e3 / total:.2f} x real time "
-        f"at 1 kHz (timing overhead included)"
+        f"at 1 kHz from the mean tick, {1e3 / median_total:.2f} x from the median "
+        "(timing overhead included)"
+    )
+    from etv_bringup.simulate import simulate
+
+    sc = scenario.with_overrides(duration=args.seconds)
+    walls, cpus = [], []
+    for _ in range(args.repeats):
+        t0, c0 = time.perf_counter(), time.process_time()
+        simulate(sc, gains)
+        walls.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
+    wall_x = args.seconds / statistics.median(walls)
+    cpu_x = args.seconds / statistics.median(cpus)
+    print(
+        f"closed loop as the lockstep bound (simulate), median of {args.repeats}: "
+        f"{wall_x:.2f} x real time wall clock, {cpu_x:.2f} x on CPU time "
+        f"(goal >= {GOAL:g}: {'met' if wall_x >= GOAL else 'NOT met'} on the wall clock, "
+        f"{'met' if cpu_x >= GOAL else 'NOT met'} on CPU time)"
     )
     return 0
 
