@@ -5,10 +5,14 @@ all nodes in one process (``--processes one``) or each its own process (``many``
 optionally with a CPU hog (a busy-looping process) loading the other core (``--hog``),
 then reads the bag and prints:
 
-* per node (plant, observer, controller): ticks, deadline misses (timer periods that
-  got no callback before the next release, as % of releases), timer jitter (callback
-  start minus release time) p50/p99/max, step cost p50/p99: the nodes' own
-  :class:`etv_ros.timing.TickTiming` figures from their last ``/diagnostics`` report;
+* per node (plant, observer, controller): ticks, deadline misses (ticks that started
+  a period or more late or finished after the next release, plus releases rcl skipped,
+  as % of releases), lateness (callback start minus the release it serves, unfolded)
+  p50/p99/max, step cost p50/p99: the nodes' own :class:`etv_ros.timing.TickTiming`
+  figures (steady clock) from their last ``/diagnostics`` report;
+* the same figures of a bare rclpy timer at the same rate (``bare_timer.py``: one node,
+  an empty callback, the EventsExecutor), run in its own process alongside the suite
+  for the same time: the bound the loop is measured against, under the same load;
 * end-to-end latency from a measurement to the command computed from it: for each
   ``/etv/voltage`` message, the estimate the controller used is the latest one that had
   arrived when the command was published, and the angle the observer used the latest one
@@ -22,7 +26,8 @@ then reads the bag and prints:
   counts at their last ``/diagnostics`` report (<= 0.1 s before the stop); the recorder
   process starts after the nodes, so their first messages precede it (not a loss).
 
-Goals: deadline misses <= 0.1 %, p99 jitter <= 0.5 ms, zero recorded messages lost.
+Goals: the worst node's deadline misses <= 2 x the bare timer's, p99 lateness <= 0.5 ms,
+zero recorded messages lost.
 
 Run: .venv/bin/python benchmarks/bench_realtime.py [--seconds 60] [--processes one|many]
      [--hog] [--keep DIR]
@@ -41,7 +46,7 @@ from pathlib import Path
 
 import numpy as np
 
-GOAL_MISS_PCT = 0.1
+GOAL_MISS_RATIO = 2.0  # worst node's misses / the bare timer's
 GOAL_JITTER_P99_US = 500.0
 NODES = ("/etv_plant", "/etv_observer", "/etv_controller")
 
@@ -80,6 +85,22 @@ def chain_latency(bag, skip_s: float = 1.0) -> np.ndarray:
     return (u_pub[ok] - y_pub[yi[ok]]) / 1e3
 
 
+def start_bare_timer(seconds: float, rate: float, domain_id: int) -> subprocess.Popen:
+    script = Path(__file__).with_name("bare_timer.py")
+    return subprocess.Popen(
+        [sys.executable, str(script), "--seconds", str(seconds), "--rate", str(rate)]
+        + ["--domain-id", str(domain_id)],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+
+
+def miss_pct(s: dict) -> float:
+    misses = int(s["deadline_misses"])
+    releases = int(s.get("releases", int(s["ticks"]) + misses))
+    return 100.0 * misses / max(1, releases)
+
+
 def start_hog() -> subprocess.Popen:
     """A busy loop in its own process: loads one core fully."""
     return subprocess.Popen([sys.executable, "-c", "while True: pass"])
@@ -91,7 +112,12 @@ def main(argv=None) -> int:
     ap.add_argument("--processes", choices=("one", "many"), default="one")
     ap.add_argument("--hog", action="store_true", help="load the other core with a busy loop")
     ap.add_argument("--scenario", default="paper")
-    ap.add_argument("--domain-id", type=int, default=100 + os.getpid() % 90)
+    ap.add_argument(
+        "--domain-id",
+        type=int,
+        default=int(os.environ.get("ROS_DOMAIN_ID") or 100 + os.getpid() % 90),
+        help="ROS domain id (default $ROS_DOMAIN_ID, else 100 + pid %% 90)",
+    )
     ap.add_argument("--keep", type=Path, help="keep the bag in this directory")
     args = ap.parse_args(argv)
 
@@ -111,6 +137,7 @@ def main(argv=None) -> int:
         tmp = Path(tempfile.mkdtemp(prefix="etv-bench-rt-"))
         out = tmp / "bag"
     hog = start_hog() if args.hog else None
+    bare = start_bare_timer(args.seconds, scenario.rate_hz, args.domain_id)
     import etv_bringup.run as run_module
 
     exact: dict = {}
@@ -129,9 +156,11 @@ def main(argv=None) -> int:
         bag = read_bag(result.bag)
     finally:
         run_module._drain = drain
+        bare_out = bare.communicate(timeout=args.seconds + 60)[0]
         if hog is not None:
             hog.kill()
             hog.wait()
+    bare_summary = json.loads(bare_out.strip().splitlines()[-1]) if bare_out.strip() else None
     try:
         print(
             f"realtime, {scenario.name} scenario, {scenario.rate_hz:g} Hz, processes="
@@ -141,22 +170,25 @@ def main(argv=None) -> int:
         st = last_statuses(bag)
         worst_miss = worst_p99 = 0.0
         print(
-            f"  {'node':<16}{'ticks':>8}{'misses':>8}{'miss %':>8}{'jit p50':>9}{'p99':>8}"
+            f"  {'node':<16}{'ticks':>8}{'misses':>8}{'miss %':>8}{'late p50':>9}{'p99':>8}"
             f"{'max':>9}{'step p50':>10}{'p99':>8}   [us]"
         )
-        for name in NODES:
-            s = st.get(name)
+        rows = [(n, st.get(n)) for n in NODES]
+        if bare_summary is not None:
+            rows.append(("bare timer", {"loop." + k: v for k, v in bare_summary.items()}))
+        for name, s in rows:
             if s is None or "loop.deadline_misses" not in s:
                 print(f"  {name:<16} no timing report")
                 continue
-            ticks, misses = int(s["loop.ticks"]), int(s["loop.deadline_misses"])
-            pct = 100.0 * misses / max(1, ticks + misses)
-            p99 = float(s["loop.jitter_p99_us"])
-            worst_miss, worst_p99 = max(worst_miss, pct), max(worst_p99, p99)
+            t = {k[len("loop.") :]: v for k, v in s.items() if k.startswith("loop.")}
+            ticks, misses, pct = int(t["ticks"]), int(t["deadline_misses"]), miss_pct(t)
+            p99 = float(t["jitter_p99_us"])
+            if name != "bare timer":
+                worst_miss, worst_p99 = max(worst_miss, pct), max(worst_p99, p99)
             print(
-                f"  {name:<16}{ticks:8d}{misses:8d}{pct:8.2f}{float(s['loop.jitter_p50_us']):9.0f}"
-                f"{p99:8.0f}{float(s['loop.jitter_max_us']):9.0f}"
-                f"{float(s['loop.step_p50_us']):10.0f}{float(s['loop.step_p99_us']):8.0f}"
+                f"  {name:<16}{ticks:8d}{misses:8d}{pct:8.2f}{float(t['jitter_p50_us']):9.0f}"
+                f"{p99:8.0f}{float(t['jitter_max_us']):9.0f}"
+                f"{float(t['step_p50_us']):10.0f}{float(t['step_p99_us']):8.0f}"
             )
         lat = chain_latency(bag)
         if lat.size:
@@ -188,9 +220,11 @@ def main(argv=None) -> int:
                 short += max(0, pub - rec)
             print(f"  {topic:<28}{str(pub):>24}{rec:10d}{lost.get(topic, 0):6d}")
         total_lost = sum(lost.values()) + short
+        bare_pct = miss_pct(bare_summary) if bare_summary is not None else float("nan")
         print(
-            f"goals: deadline misses <= {GOAL_MISS_PCT:g} %: "
-            f"{'met' if worst_miss <= GOAL_MISS_PCT else 'NOT met'} (worst {worst_miss:.2f} %); "
+            f"goals: worst node's deadline misses <= {GOAL_MISS_RATIO:g} x the bare timer's: "
+            f"{'met' if worst_miss <= GOAL_MISS_RATIO * bare_pct else 'NOT met'} (worst "
+            f"{worst_miss:.2f} % vs {bare_pct:.2f} %); "
             f"p99 jitter <= {GOAL_JITTER_P99_US:g} us: "
             f"{'met' if worst_p99 <= GOAL_JITTER_P99_US else 'NOT met'} (worst {worst_p99:.0f} us);"
             f" recorded messages lost: {total_lost} "

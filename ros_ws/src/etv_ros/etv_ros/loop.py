@@ -24,8 +24,8 @@ Bad timing of the inputs is counted, never fatal:
 * ``clock_jumps``: ``/clock`` messages more than :data:`MAX_CATCHUP_TICKS`
   ahead of the loop; the loop skips to the new time instead of running every
   tick in between (which would hang a node without required inputs).
-* ``timing`` (realtime): jitter, deadline misses and step cost
-  (:class:`etv_ros.timing.TickTiming`).
+* ``timing`` (realtime): lateness, deadline misses and step cost of the timer, which
+  runs on the steady clock (:class:`etv_ros.timing.TickTiming`).
 """
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ from std_msgs.msg import Float64
 
 from etv_core import contract
 from etv_ros.qos import topic_qos
-from etv_ros.timing import TickTiming
+from etv_ros.timing import TickTiming, timer_next_release
 from etv_ros.wire import float64_value
 
 MAX_CATCHUP_TICKS = 100
@@ -133,7 +133,7 @@ class TickLoop:
         self.fresh = {i.topic: 0 for i in self._inputs}
         self._at_tick = {i.topic: 0 for i in self._inputs}
         self.clock_jumps = 0
-        self.timing = None if lockstep else TickTiming(self.period)
+        self.timing = None
         self._subs = [
             node.create_subscription(
                 Float64, i.topic, self._make_cb(i.topic), topic_qos(), raw=True
@@ -145,8 +145,12 @@ class TickLoop:
 
             ClockDispatch.join(node, self._on_clock)
             self._timer = None
-        else:
-            self._timer = node.create_timer(self.period, self._on_timer)
+        else:  # on the steady clock: no jumps of the system clock in the schedule
+            from rclpy.clock import Clock, ClockType
+
+            steady = Clock(clock_type=ClockType.STEADY_TIME)
+            self._timer = node.create_timer(self.period, self._on_timer, clock=steady)
+            self.timing = TickTiming(self.period, timer_next_release(self._timer))
 
     def _make_cb(self, topic: str):
         lag = next(i.lag for i in self._inputs if i.topic == topic)

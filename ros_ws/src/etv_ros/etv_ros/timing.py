@@ -1,24 +1,29 @@
-"""Timer jitter, deadline misses and step cost of a realtime loop, in constant memory.
+"""Lateness, deadline misses and step cost of a realtime loop's timer, in constant memory.
 
-:class:`TickTiming` is fed the wall-clock instant each timer callback starts and
-ends. The release time of tick ``k`` is ``anchor + k * period``; the anchor is
-the earliest ``start_k - k * period`` seen, so a late first callback does not
-hide the lateness of the others. Per tick:
+The loop's timer runs on the steady clock (rcl's steady time is CLOCK_MONOTONIC, the
+clock of ``time.monotonic_ns``). rcl keeps the releases on the grid ``first + k *
+period``; a callback that comes a period or more late is called once and the releases
+that passed meanwhile are skipped, not queued. :class:`TickTiming` reads the timer's
+next release (``next_release()``) at the start of every callback, so it knows which
+release each callback serves: the one that was next when the previous callback
+started (the first callback sets the schedule off). Per tick:
 
-* jitter (lateness): ``start - release``, >= 0;
-* deadline miss: a release that got no callback before the next release (the
-  rcl timer then skips that period), so each skipped period counts once;
-* step cost: ``end - start`` of the callback.
+* lateness: start minus the release it serves, unfolded (a callback 2.5 periods late
+  is 2.5 periods late, not half a period);
+* a late tick (a missed deadline): it started a period or more late, or it finished
+  after the next release;
+* skipped releases: releases that got no callback at all (missed deadlines too);
+* step cost: end minus start of the callback.
 
-Lateness and cost go into histograms of :data:`BIN_US` microsecond bins (the
-maximum is exact), so a node can run for days with the same memory.
-The clock is ``time.time_ns`` (CLOCK_REALTIME), the clock rcl timers run on
-when simulated time is off, so the schedule does not drift from the timer's.
+``deadline_misses = late_ticks + skipped_releases``, out of ``releases = ticks +
+skipped_releases``. Lateness and cost go into histograms of :data:`BIN_US`
+microsecond bins (the maximum is exact), so a node can run for days in the same memory.
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 BIN_US = 10
 BINS = 2000  # 0 .. 20 ms; later samples go into the last bin (max stays exact)
@@ -50,52 +55,68 @@ class _Histogram:
         return self.max_us
 
 
-class TickTiming:
-    """Lateness, deadline misses and callback cost of a fixed-period loop."""
+def timer_next_release(timer, clock: Callable[[], int] = time.monotonic_ns) -> Callable[[], int]:
+    """``next_release()`` of an rclpy timer on the steady clock [ns, ``clock``'s time]."""
+    return lambda: clock() + timer.time_until_next_call()
 
-    def __init__(self, period: float, clock=time.time_ns):
+
+class TickTiming:
+    """Lateness, deadline misses and callback cost of a fixed-period timer."""
+
+    def __init__(
+        self,
+        period: float,
+        next_release: Callable[[], int],
+        clock: Callable[[], int] = time.monotonic_ns,
+    ):
         self.period_ns = int(round(period * 1e9))
+        self._next_release = next_release
         self._clock = clock
         self.ticks = 0
-        self.deadline_misses = 0
-        self.jitter = _Histogram()
+        self.late_ticks = 0
+        self.skipped_releases = 0
+        self.jitter = _Histogram()  # lateness [us]
         self.cost = _Histogram()
-        self._anchor: int | None = None
-        self._slot = 0  # release index of the next expected tick
+        self._due: int | None = None  # the release the next callback serves
         self._start = 0
+        self._release: int | None = None
 
     def start(self) -> None:
         now = self._clock()
-        self._start = now
-        p = self.period_ns
-        if self._anchor is None:
-            self._anchor = now
-        late = now - (self._anchor + self._slot * p)
-        if late < 0:  # earlier than any release so far: move the anchor
-            self._anchor += late
-            late = 0
-        if late >= p:  # periods without a callback: missed deadlines
-            missed = late // p
-            self.deadline_misses += missed
-            self._slot += missed
-            late -= missed * p
-        self._slot += 1
+        release, nxt = self._due, self._next_release()
+        self._start, self._release, self._due = now, release, nxt
         self.ticks += 1
-        self.jitter.add(late / 1000.0)
+        if release is None:  # the first tick: the schedule starts here (start-up is not late)
+            return
+        skipped = (nxt - release) // self.period_ns - 1
+        if skipped > 0:
+            self.skipped_releases += skipped
+        self.jitter.add(max(0, now - release) / 1000.0)
 
     def end(self) -> None:
-        self.cost.add((self._clock() - self._start) / 1000.0)
+        now = self._clock()
+        self.cost.add((now - self._start) / 1000.0)
+        p, release = self.period_ns, self._release
+        if release is not None and (self._start - release >= p or now > release + p):
+            self.late_ticks += 1
+
+    @property
+    def deadline_misses(self) -> int:
+        return self.late_ticks + self.skipped_releases
 
     @property
     def releases(self) -> int:
-        """Periods elapsed since the first tick (ticks + misses)."""
-        return self._slot
+        """Releases since the first tick (ticks + skipped releases)."""
+        return self.ticks + self.skipped_releases
 
     def summary(self) -> dict[str, float]:
         """Figures for ``/diagnostics`` and the benchmarks (microseconds)."""
         return {
             "ticks": self.ticks,
+            "releases": self.releases,
             "deadline_misses": self.deadline_misses,
+            "late_ticks": self.late_ticks,
+            "skipped_releases": self.skipped_releases,
             "jitter_p50_us": self.jitter.percentile(50),
             "jitter_p99_us": self.jitter.percentile(99),
             "jitter_max_us": round(self.jitter.max_us, 1),
