@@ -1,18 +1,22 @@
 """Lockstep speed: simulated seconds per wall second, through ROS and on the pure cores.
 
 Runs the paper scenario (10 s simulated at 1 kHz) in lockstep with every node and the
-recorder (``etv-run --mode lockstep``), in one process and, with ``--processes many``,
-each node its own process; then the same closed loop on the pure cores without ROS
+recorder (``etv-run --mode lockstep``) in each layout: ``one`` process, ``two``
+(plant + reference + recorder | observer + controller) and ``many`` (each node its own
+process); then the same closed loop on the pure cores without ROS
 (:func:`etv_bringup.simulate.simulate`, bit-for-bit the same signals): the bound the ROS
-run is measured against, in the same run. Prints the speeds, their ratio, and whether
-the goal (>= 5 x real time) is met. Wall time counts from the first tick to the last
+run is measured against, in the same run; for ``two`` and ``many`` also a ring of 2 and
+4 processes passing one raw message per hop (``ring.py``: the processes a lockstep tick
+crosses in that layout, no work), the bound of that layout. Prints the speeds, their
+ratios, and whether the goals are met (one: >= 5 x real time; two: >= 3 x; many: >=
+60 % of the 4-process ring). Wall time counts from the first tick to the last
 answer (start-up and discovery excluded). Beside the wall-clock speed, the CPU time
 of the process over the same span (every thread: nodes, recorder) per tick, and the
 speed that CPU time alone would allow (what an unloaded core would give): on a
 shared machine the wall-clock figure also counts the time other work held the CPU.
 
 Run: .venv/bin/python benchmarks/bench_lockstep.py [--duration 10] [--repeats 3]
-     [--processes one|many|both]
+     [--processes one|two|many|all] [--ring-rounds 5000]
 """
 
 from __future__ import annotations
@@ -21,18 +25,25 @@ import argparse
 import os
 import shutil
 import statistics
+import sys
 import tempfile
 import time
 from pathlib import Path
 
-GOAL = 5.0
+sys.path.insert(0, str(Path(__file__).parent))  # ring.py beside this script
+
+GOAL = 5.0  # one process [x real time]
+GOAL_TWO = 3.0  # two processes [x real time]
+GOAL_MANY_OF_RING = 0.6  # many: fraction of the 4-process ring
+RING = {"two": 2, "many": 4}  # processes a lockstep tick passes through
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=10.0, help="simulated seconds (default 10)")
     ap.add_argument("--repeats", type=int, default=3, help="repeats; medians reported")
-    ap.add_argument("--processes", choices=("one", "many", "both"), default="both")
+    ap.add_argument("--processes", choices=("one", "two", "many", "all"), default="all")
+    ap.add_argument("--ring-rounds", type=int, default=5000, help="rounds per ring measurement")
     ap.add_argument(
         "--domain-id",
         type=int,
@@ -50,11 +61,12 @@ def main(argv=None) -> int:
     from etv_core.gains_format import load_gains
 
     scenario = load_scenario("paper").with_overrides(duration=args.duration)
-    layouts = ["one", "many"] if args.processes == "both" else [args.processes]
+    layouts = ["one", "two", "many"] if args.processes == "all" else [args.processes]
     tmp = Path(tempfile.mkdtemp(prefix="etv-bench-lockstep-"))
     speeds = {layout: [] for layout in layouts}
     cpu_speeds = {layout: [] for layout in layouts}
     core_speeds, core_cpu_speeds = [], []
+    rings = {layout: [] for layout in layouts if layout in RING}
     try:
         gains = None
         for i in range(args.repeats):
@@ -82,6 +94,17 @@ def main(argv=None) -> int:
                     flush=True,
                 )
                 gains = gains or load_gains(result.bag / "gains.yaml")
+                if layout in RING:
+                    from ring import ring_speed
+
+                    rings[layout].append(
+                        ring_speed(RING[layout], args.ring_rounds, args.domain_id) / 1000.0
+                    )
+                    print(
+                        f"  ring of {RING[layout]} processes (the bound of processes={layout}): "
+                        f"{rings[layout][-1]:.2f} x real time",
+                        flush=True,
+                    )
             t0, c0 = time.perf_counter(), time.process_time()
             simulate(scenario, gains)
             wall, cpu = time.perf_counter() - t0, time.process_time() - c0
@@ -101,16 +124,31 @@ def main(argv=None) -> int:
         f"lockstep, paper scenario ({args.duration:g} s at {scenario.rate_hz:g} Hz), "
         f"median of {args.repeats}:"
     )
+    goals = {
+        "one": lambda s: (s >= GOAL, f">= {GOAL:g} x"),
+        "two": lambda s: (s >= GOAL_TWO, f">= {GOAL_TWO:g} x"),
+        "many": lambda s: (
+            s >= GOAL_MANY_OF_RING * statistics.median(rings["many"]),
+            f">= {100 * GOAL_MANY_OF_RING:.0f} % of the ring",
+        ),
+    }
     for layout in layouts:
         s = statistics.median(speeds[layout])
+        ok, goal = goals[layout](s)
         on_cpu = (
             f", {statistics.median(cpu_speeds[layout]):.2f} x on CPU time"
             if cpu_speeds[layout]
             else ""
         )
+        ring = (
+            f", {100 * s / statistics.median(rings[layout]):.0f} % of the "
+            f"{RING[layout]}-process ring ({statistics.median(rings[layout]):.2f} x)"
+            if layout in rings
+            else ""
+        )
         print(
-            f"  ROS, processes={layout:<5} {s:6.2f} x real time{on_cpu}   "
-            f"(goal >= {GOAL:g}: {'met' if s >= GOAL else 'NOT met'})"
+            f"  ROS, processes={layout:<5} {s:6.2f} x real time{on_cpu}{ring}   "
+            f"(goal {goal}: {'met' if ok else 'NOT met'})"
         )
     print(f"  pure cores         {core:6.2f} x real time, {core_cpu:.2f} x on CPU time")
     for layout in layouts:

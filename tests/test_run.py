@@ -24,10 +24,12 @@ PAPER = load_scenario("paper")
 
 def _median_tracking_error(bag) -> float:
     """Median |y_d - theta| with the reference held at the angle's receive times (realtime
-    runs: the nodes' clocks start apart, so PWM edges fall anywhere in the window)."""
+    runs: the nodes' clocks start apart, so PWM edges fall anywhere in the window), from
+    the first command on (nodes in another process may start later)."""
     ref, angle = bag.topics[contract.REFERENCE], bag.topics[contract.TRUTH_ANGLE]
+    since = angle.log_time >= bag.topics[contract.VOLTAGE].log_time[0]
     at = np.clip(np.searchsorted(ref.log_time, angle.log_time) - 1, 0, len(ref.values) - 1)
-    return float(np.median(np.abs(ref.values[at] - angle.values)))
+    return float(np.median(np.abs(ref.values[at] - angle.values)[since]))
 
 
 def _values(bag_dir):
@@ -50,6 +52,24 @@ def test_lockstep_is_bit_for_bit_reproducible_and_equals_the_pure_cores(tmp_path
     # the plate really moved towards pi/2 from limp-home
     assert va[contract.TRUTH_ANGLE][-1] == pytest.approx(np.pi / 2, abs=0.03)
     assert a.recorded[contract.VOLTAGE] == 600
+
+
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+def test_two_processes(tmp_path, mode):
+    """--processes two: observer and controller in a second process; lockstep still equals
+    the pure cores bit for bit, realtime closes the loop."""
+    scenario = PAPER.with_overrides(duration=0.6 if mode == "lockstep" else 1.0, seed=3)
+    result = run(scenario, mode, "two", tmp_path / mode, domain_id=next_domain_id(), progress=False)
+    assert result.processes == "two"
+    if mode == "lockstep":
+        values = _values(result.bag)
+        cores = simulate(scenario, load_gains(result.bag / "gains.yaml"))
+        for topic in contract.DATA_TOPICS:
+            np.testing.assert_array_equal(values[topic], cores[topic], err_msg=topic)
+    else:
+        bag = read_bag(result.bag)
+        assert min(len(bag.topics[t].values) for t in contract.DATA_TOPICS) > 300
+        assert _median_tracking_error(bag) < 0.01
 
 
 def test_other_seed_changes_the_disturbance(tmp_path):

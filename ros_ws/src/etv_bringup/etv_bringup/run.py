@@ -2,9 +2,11 @@
 
 Modes: ``lockstep`` (simulated time on ``/clock``; deterministic, as fast as the
 CPU allows) and ``realtime`` (wall clock, every node on its own timer).
-Layouts: ``--processes one`` (every node in this process, one executor) and
-``--processes many`` (each node its own process, started from its entry point
-with a generated ``--params-file``, as a user would).
+Layouts: ``--processes one`` (every node in this process, one executor),
+``--processes two`` (plant, reference, recorder and the clock here; observer and
+controller together in a second process) and ``--processes many`` (each node its own
+process, started from its entry point with a generated ``--params-file``, as a user
+would).
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -56,7 +59,7 @@ class RunResult:
     wall_time: float
     recorded: dict = field(default_factory=dict)
     cpu_time: float | None = None
-    """CPU seconds of this process (every thread) over the run; None for ``many``."""
+    """CPU seconds of this process (every thread) over the run; None for ``two``, ``many``."""
 
     @property
     def speed(self) -> float:
@@ -202,10 +205,13 @@ def run_in_process(
     domain_id: int,
     gains: Path | None,
     progress: bool = True,
+    remote: tuple[str, ...] = (),
 ) -> RunResult:
-    """All nodes in one process and one executor."""
+    """All nodes in one process and one executor; the nodes named in ``remote`` (``--processes
+    two``: :data:`TWO_REMOTE`) in a second process (:mod:`etv_bringup.group`)."""
     import rclpy
     from rclpy.context import Context
+    from rclpy.task import Future
 
     from etv_bag.recorder_node import Recorder
     from etv_ros.clock_master import ClockMaster
@@ -213,12 +219,23 @@ def run_in_process(
 
     ctx = Context()
     _init(ctx, domain_id)
-    nodes = []
+    nodes, far = [], []
     executor = None
     try:
         classes = _node_classes()
         params = node_parameters(scenario, gains)
+        far = (
+            [
+                _start_group(
+                    sorted(n for n in params if n in remote), params, out, lockstep, domain_id
+                )
+            ]
+            if any(n in remote for n in params)
+            else []
+        )
         for name, values in params.items():
+            if name in remote:
+                continue
             if name not in classes:
                 raise RunError(f"node {name} is not available in this installation")
             nodes.append(
@@ -239,6 +256,8 @@ def run_in_process(
         nodes.append(recorder)
         recorder.start()
         show = _Progress(scenario.duration, progress)
+        deadline = time.monotonic() + START_TIMEOUT
+        alive = (lambda: _check_alive(far)) if far else (lambda: None)
         if lockstep:
             master = ClockMaster(
                 scenario.ticks,
@@ -247,26 +266,39 @@ def run_in_process(
                 answer_topic=_answer_topic(scenario),
             )
             executor.add_node(master)
-            _wait_matched(executor, nodes + [master], time.monotonic() + START_TIMEOUT)
+            _wait_matched(executor, nodes + [master], deadline)
+            if far:
+                _wait_remote(
+                    executor, nodes + [master], master, recorder, scenario, remote, deadline, far
+                )
             t0, cpu0 = time.monotonic(), time.process_time()
-            ticks = _drive_lockstep(executor, master, show)
+            ticks = _drive_lockstep(executor, master, show, alive)
         else:
-            _wait_matched(executor, nodes, time.monotonic() + START_TIMEOUT)
+            _wait_matched(executor, nodes, deadline)
+            if far:
+                _wait_remote(executor, nodes, None, recorder, scenario, remote, deadline, far)
             t0, cpu0 = time.monotonic(), time.process_time()
-            end = t0 + scenario.duration
-            while time.monotonic() < end:
-                executor.spin_once(timeout_sec=0.005)
+            end, never = t0 + scenario.duration, Future()
+            while (left := end - time.monotonic()) > 0:
+                executor.spin_until_future_complete(never, timeout_sec=min(SPIN_SLICE, left))
+                alive()
                 show(time.monotonic() - t0)
             ticks = None
         wall, cpu = time.monotonic() - t0, time.process_time() - cpu0
+        cpu = None if far else cpu  # this process's CPU alone would mislead
         published = _published_counts(nodes)
+        if lockstep and far:  # the far nodes answered every tick too
+            published.update({t: ticks for t in _produced_topics(scenario)})
+        if far and not lockstep:
+            _stop(far)  # nothing more from there; what they sent is waiting for the recorder
         _drain(executor, recorder, published)
+        _stop(far)
         show(scenario.duration if lockstep else wall, force=True)
         recorder.close()
         return RunResult(
             out,
             "lockstep" if lockstep else "realtime",
-            "one",
+            "two" if far else "one",
             ticks if ticks is not None else nodes[0].loop.tick,
             scenario.duration if lockstep else wall,
             wall,
@@ -274,11 +306,81 @@ def run_in_process(
             cpu,
         )
     finally:
+        _stop(far)
         if executor is not None:
             executor.shutdown()
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown(context=ctx)
+
+
+TWO_REMOTE = ("etv_observer", "etv_controller")
+"""``--processes two``: these nodes run in the second process; plant, reference, recorder and
+the clock master in this one. A lockstep tick then crosses the process boundary twice (the
+angle out, the command back)."""
+
+_READS = {
+    "etv_plant": lambda sc: ("/etv/voltage",),
+    "etv_observer": lambda sc: ("/etv/angle", "/etv/voltage"),
+    "etv_controller": lambda sc: (
+        ("/etv/estimate/angle", "/etv/estimate/velocity", "/etv/reference")
+        + (("/etv/angle",) if _controller_strategy(sc) == "pid" else ())
+    ),
+}
+"""Topics each node reads (what a far node must have matched before the first tick)."""
+
+
+def _controller_strategy(scenario: Scenario) -> str:
+    return str(scenario.sections.get("controller", {}).get("strategy", "tracking"))
+
+
+def _start_group(names, params, out: Path, lockstep: bool, domain_id: int):
+    """Start ``names`` in one child process with their parameter files in ``out/params``."""
+    param_dir = out / "params"
+    param_dir.mkdir(parents=True, exist_ok=True)
+    for name in names:
+        clean = {k: list(v) if isinstance(v, tuple) else v for k, v in params[name].items()}
+        (param_dir / f"{name}.yaml").write_text(yaml.safe_dump({name: {"ros__parameters": clean}}))
+    cmd = [sys.executable, "-m", "etv_bringup.group", "--params", str(param_dir), "--nodes"]
+    cmd += list(names) + ["--domain-id", str(domain_id)] + (["--lockstep"] if lockstep else [])
+    return subprocess.Popen(cmd, env=dict(os.environ, ROS_DOMAIN_ID=str(domain_id)))
+
+
+def _readers(scenario: Scenario, names) -> Counter:
+    """Readers per topic among the scenario's nodes named in ``names``."""
+    return Counter(
+        t for n in scenario.node_parameters() if n in names for t in _READS.get(n, _NONE)(scenario)
+    )
+
+
+def _NONE(_scenario) -> tuple:
+    return ()
+
+
+def _wait_remote(executor, local_nodes, master, recorder, scenario, remote, deadline, procs):
+    """Spin until the far process's nodes are up: the recorder matched to every producer,
+    each topic they read has a reader per far node, and (lockstep) /clock a subscription
+    per process; then half a second for the far nodes to match each other."""
+    reads = _readers(scenario, remote)
+    local = Counter(sub.topic_name for node in local_nodes for sub in node.subscriptions)
+    produced = _produced_topics(scenario)
+    probe = recorder
+
+    def ready() -> bool:
+        if master is not None and master.clock_subscribers() < 2:
+            return False
+        if any(recorder.matched().get(t, 0) < 1 for t in produced):
+            return False
+        return all(probe.count_subscribers(t) >= n + local[t] for t, n in reads.items())
+
+    while not ready():
+        _check_alive(procs)
+        if time.monotonic() > deadline:
+            raise RunError("discovery timed out: the second process's nodes did not come up")
+        executor.spin_once(timeout_sec=0.05)
+    settle = time.monotonic() + 0.5
+    while time.monotonic() < settle:
+        executor.spin_once(timeout_sec=0.05)
 
 
 def _init(ctx, domain_id: int) -> None:
@@ -396,7 +498,14 @@ def run_processes(
             executor.add_node(master)
             # one /clock subscription per process (etv_ros.clock_dispatch; the recorder's own)
             matched = _RecorderMatched(master, _produced_topics(scenario))
-            while master.clock_subscribers() < n_nodes + 1 or not matched.all:
+            readers = _readers(scenario, scenario.node_parameters())  # + recorder, master
+            readers.update({t: 1 for t in readers})
+            readers[_answer_topic(scenario)] += 1
+            while (
+                master.clock_subscribers() < n_nodes + 1
+                or not matched.all
+                or any(master.count_subscribers(t) < n for t, n in readers.items())
+            ):
                 _check_alive(procs)
                 if time.monotonic() > deadline:
                     raise RunError(
@@ -551,9 +660,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
     parser.add_argument(
         "--processes",
-        choices=("one", "many"),
+        choices=("one", "two", "many"),
         default="one",
-        help="all nodes in this process, or each node its own process",
+        help="all nodes in this process; two: plant, reference and recorder here, observer "
+        "and controller in a second process; or each node its own process",
     )
     parser.add_argument("--duration", type=float, help="override the scenario's duration [s]")
     parser.add_argument("--seed", type=int, help="override the scenario's seed")
@@ -614,8 +724,11 @@ def run(
 
             shutil.rmtree(out, ignore_errors=True)
         raise
-    runner = run_in_process if processes == "one" else run_processes
-    return runner(scenario, out, mode == "lockstep", domain_id, gains, progress)
+    lockstep = mode == "lockstep"
+    if processes == "many":
+        return run_processes(scenario, out, lockstep, domain_id, gains, progress)
+    remote = TWO_REMOTE if processes == "two" else ()
+    return run_in_process(scenario, out, lockstep, domain_id, gains, progress, remote)
 
 
 def _interrupt(signum, frame):

@@ -52,8 +52,7 @@ def run_node(
         else:
             executor = make_executor()
             executor.add_node(node)
-            while rclpy.ok() and not stop:
-                executor.spin_once(timeout_sec=0.1)
+            spin_while(executor, lambda: rclpy.ok() and not stop)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, TypeError, OSError, ParameterException) as exc:
@@ -91,10 +90,21 @@ def node_main(
     return run_node(lambda rest: (parser.parse_args(rest), make_node())[1], argv)
 
 
+def spin_while(executor, running, slice_sec: float = 0.1) -> None:
+    """Spin until ``running()`` is false, checking it every ``slice_sec``: the callbacks
+    run inside rclpy's C++ loop (``spin_until_future_complete`` on a future nobody
+    completes), not one ``spin_once`` return to Python per event."""
+    from rclpy.task import Future
+
+    never = Future()
+    while running():
+        executor.spin_until_future_complete(never, timeout_sec=slice_sec)
+
+
 def make_executor(context=None):
     """The suite's executor: rclpy's EventsExecutor (about 10x the message rate of
     SingleThreadedExecutor here). Its ``spin()`` never returns in rclpy 7.1.6, so
-    callers loop on ``spin_once(timeout_sec=...)``."""
+    callers loop on :func:`spin_while` (or ``spin_once(timeout_sec=...)``)."""
     from rclpy.experimental import EventsExecutor
 
     return EventsExecutor(context=context)
