@@ -1,7 +1,8 @@
 """Realtime loop at 1 kHz with every node and the recorder: misses, jitter, latency, loss.
 
 Runs the paper scenario in realtime (``etv-run --mode realtime``) for ``--seconds``,
-all nodes in one process (``--processes one``) or each its own process (``many``),
+all nodes in one process (``--processes one``), observer + controller in a second one
+(``two``) or each node its own process (``many``),
 optionally with a CPU hog (a busy-looping process) loading the other core (``--hog``),
 then reads the bag and prints:
 
@@ -29,7 +30,7 @@ then reads the bag and prints:
 Goals: the worst node's deadline misses <= 2 x the bare timer's, p99 lateness <= 0.5 ms,
 zero recorded messages lost.
 
-Run: .venv/bin/python benchmarks/bench_realtime.py [--seconds 60] [--processes one|many]
+Run: .venv/bin/python benchmarks/bench_realtime.py [--seconds 60] [--processes one|two|many]
      [--hog] [--keep DIR]
 """
 
@@ -109,7 +110,7 @@ def start_hog() -> subprocess.Popen:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=60.0, help="run length [s] (default 60)")
-    ap.add_argument("--processes", choices=("one", "many"), default="one")
+    ap.add_argument("--processes", choices=("one", "two", "many"), default="one")
     ap.add_argument("--hog", action="store_true", help="load the other core with a busy loop")
     ap.add_argument("--scenario", default="paper")
     ap.add_argument(
