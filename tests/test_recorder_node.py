@@ -72,17 +72,21 @@ def _rosbags_counts_and_values(bag_dir: Path) -> tuple[dict, dict]:
     return counts, values
 
 
-@pytest.mark.parametrize("executor_kind", ["events", "single_threaded"])
+@pytest.mark.parametrize("executor_kind", ["events", "single_threaded", "polling"])
 def test_recorded_equals_published(ros_context, tmp_path, executor_kind):
-    recorder = Recorder(tmp_path / "run", context=ros_context)
+    polling = executor_kind == "polling"  # its own thread, in no executor (etv-run's way)
+    recorder = Recorder(tmp_path / "run", context=ros_context, polling=polling)
     node = rclpy.create_node("etv_test_publisher", context=ros_context)
     pubs = _publishers(node)
     executor = (
-        make_executor(ros_context)
-        if executor_kind == "events"
-        else SingleThreadedExecutor(context=ros_context)
+        SingleThreadedExecutor(context=ros_context)
+        if executor_kind == "single_threaded"
+        else make_executor(ros_context)
     )
-    executor.add_node(recorder)
+    if polling:
+        recorder.start()
+    else:
+        executor.add_node(recorder)
     executor.add_node(node)
     try:
         _publish_all(executor, pubs, lambda n: recorder.recorded() >= n)

@@ -155,7 +155,6 @@ class Recorder(Node):
         self.lost: dict[str, int] = {t: 0 for t in self.topics}
         self.polling = polling
         self.poll_period = float(poll_period)
-        self.polls = 0
         self._single_publisher = set(contract.DATA_TOPICS) | {contract.CLOCK_TOPIC}
         self._last_seq: dict[str, int] = {}
         self._subs = {}
@@ -275,7 +274,6 @@ class Recorder(Node):
         """Take and write everything waiting (polling mode); returns the messages taken."""
         if self._writer.closed:
             return 0
-        self.polls += 1
         if self._clock_sub is not None:
             clocks = self._take(self._clock_sub, [])
             if clocks:
@@ -356,6 +354,8 @@ class Recorder(Node):
             self._stop.set()
             self._thread.join()
             self._thread = None
+            if self.error is not None and self.context.ok():
+                self.get_logger().error(f"polling stopped early: {self.error}")
         if self._writer.closed:
             return
         if self.polling and self.context.ok():

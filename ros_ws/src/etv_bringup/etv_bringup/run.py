@@ -321,6 +321,7 @@ angle out, the command back)."""
 
 _READS = {
     "etv_plant": lambda sc: ("/etv/voltage",),
+    "etv_reference": lambda sc: (),
     "etv_observer": lambda sc: ("/etv/angle", "/etv/voltage"),
     "etv_controller": lambda sc: (
         ("/etv/estimate/angle", "/etv/estimate/velocity", "/etv/reference")
@@ -348,30 +349,24 @@ def _start_group(names, params, out: Path, lockstep: bool, domain_id: int):
 
 def _readers(scenario: Scenario, names) -> Counter:
     """Readers per topic among the scenario's nodes named in ``names``."""
-    return Counter(
-        t for n in scenario.node_parameters() if n in names for t in _READS.get(n, _NONE)(scenario)
-    )
-
-
-def _NONE(_scenario) -> tuple:
-    return ()
+    return Counter(t for n in scenario.node_parameters() if n in names for t in _READS[n](scenario))
 
 
 def _wait_remote(executor, local_nodes, master, recorder, scenario, remote, deadline, procs):
     """Spin until the far process's nodes are up: the recorder matched to every producer,
-    each topic they read has a reader per far node, and (lockstep) /clock a subscription
-    per process; then half a second for the far nodes to match each other."""
+    each topic they read has a reader per far node, and (lockstep) /clock its subscription
+    in every process; then half a second for the far nodes to match each other."""
     reads = _readers(scenario, remote)
     local = Counter(sub.topic_name for node in local_nodes for sub in node.subscriptions)
     produced = _produced_topics(scenario)
-    probe = recorder
 
     def ready() -> bool:
-        if master is not None and master.clock_subscribers() < 2:
+        # /clock: this process's dispatch, the recorder's own, one per far process
+        if master is not None and master.clock_subscribers() < 2 + len(procs):
             return False
         if any(recorder.matched().get(t, 0) < 1 for t in produced):
             return False
-        return all(probe.count_subscribers(t) >= n + local[t] for t, n in reads.items())
+        return all(recorder.count_subscribers(t) >= n + local[t] for t, n in reads.items())
 
     while not ready():
         _check_alive(procs)
