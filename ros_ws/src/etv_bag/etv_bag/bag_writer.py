@@ -32,11 +32,14 @@ import re
 import struct
 import sys
 import time
+from bisect import bisect_right
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from itertools import accumulate, chain
 from pathlib import Path
 
 import yaml
+from mcap.opcode import Opcode
 from mcap.records import MessageIndex
 from mcap.writer import CompressionType, IndexType, Writer
 
@@ -248,6 +251,17 @@ _MESSAGE_HEAD = struct.Struct("<BQHIQQ")
 """An MCAP Message record up to its data: opcode 0x05, length, channel, sequence, times."""
 
 
+class _MessageIndex(MessageIndex):
+    """mcap's MessageIndex, its records packed in one call (mcap packs 2 per entry)."""
+
+    def write(self, stream) -> None:
+        stream.start_record(Opcode.MESSAGE_INDEX)
+        stream.write2(self.channel_id)
+        stream.write4(len(self.records) * 16)
+        stream.write(struct.pack(f"<{2 * len(self.records)}Q", *chain.from_iterable(self.records)))
+        stream.finish_record()
+
+
 class _BatchWriter(Writer):
     """mcap's Writer plus :meth:`add_messages`: a batch of one channel's messages in one
     call (mcap's ``add_message`` builds a record object per message: about 4 x the cost).
@@ -258,23 +272,20 @@ class _BatchWriter(Writer):
         """Append ``(log_time, publish_time, data)`` messages, ``sequence`` 0; a chunk is
         closed after the message that takes it past ``chunk_size``, as ``add_message`` does."""
         limit = self._Writer__chunk_size
-        i = 0
+        ends = list(accumulate(31 + len(m[2]) for m in messages))  # bytes after each message
+        i, base = 0, 0
         while i < len(messages):
-            room = limit - self._Writer__chunk_builder.count
-            j, size = i, 0
-            while j < len(messages) and (j == i or size <= room):
-                size += 31 + len(messages[j][2])
-                j += 1
+            room = limit - self._Writer__chunk_builder.count + base
+            j = min(max(bisect_right(ends, room, lo=i) + 1, i + 1), len(messages))
             self._append(channel_id, messages[i:j])
             self._Writer__maybe_finalize_chunk()
-            i = j
+            base, i = ends[j - 1], j
 
     def _append(self, channel_id: int, messages) -> None:
         chunk = self._Writer__chunk_builder
         stats = self._Writer__statistics
-        first = min(m[0] for m in messages)
-        last = max(m[0] for m in messages)
-        n = len(messages)
+        times = [m[0] for m in messages]
+        first, last, n = min(times), max(times), len(messages)
         stats.message_start_time = (
             first if stats.message_count == 0 else min(first, stats.message_start_time)
         )
@@ -287,7 +298,7 @@ class _BatchWriter(Writer):
         chunk.message_end_time = max(chunk.message_end_time, last)
         index = chunk.message_indices.get(channel_id)
         if not index:
-            index = chunk.message_indices[channel_id] = MessageIndex(
+            index = chunk.message_indices[channel_id] = _MessageIndex(
                 channel_id=channel_id, records=[]
             )
         records = index.records
@@ -296,10 +307,11 @@ class _BatchWriter(Writer):
         head = _MESSAGE_HEAD.pack
         parts = []
         for log_time, publish_time, data in messages:
+            size = len(data)
             records.append((log_time, offset))
-            parts.append(head(5, 22 + len(data), channel_id, 0, log_time, publish_time))
+            parts.append(head(5, 22 + size, channel_id, 0, log_time, publish_time))
             parts.append(data)
-            offset += 31 + len(data)
+            offset += 31 + size
         buffer.write(b"".join(parts))
         chunk.num_messages += n
 

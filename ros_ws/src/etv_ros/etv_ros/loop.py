@@ -133,6 +133,7 @@ class TickLoop:
         self.fresh = {i.topic: 0 for i in self._inputs}
         self._at_tick = {i.topic: 0 for i in self._inputs}
         self.clock_jumps = 0
+        self._required = [(i.topic, i.lag) for i in self._inputs if i.required]
         self.timing = None
         self._subs = [
             node.create_subscription(
@@ -202,7 +203,12 @@ class TickLoop:
         return None
 
     def _try_fire(self) -> None:
+        received = self.received
         while self.tick <= self._clock_tick:
+            tick = self.tick
+            for topic, lag in self._required:  # quick test: message tick - lag not here yet
+                if received[topic] <= tick - lag:
+                    return
             values = {}
             for inp in self._inputs:
                 v = self._value_for(inp, self.tick)
