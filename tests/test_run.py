@@ -58,7 +58,7 @@ def test_lockstep_is_bit_for_bit_reproducible_and_equals_the_pure_cores(tmp_path
 def test_two_processes(tmp_path, mode):
     """--processes two: observer and controller in a second process; lockstep still equals
     the pure cores bit for bit, realtime closes the loop."""
-    scenario = PAPER.with_overrides(duration=0.6 if mode == "lockstep" else 1.0, seed=3)
+    scenario = PAPER.with_overrides(duration=0.6 if mode == "lockstep" else 2.0, seed=3)
     result = run(scenario, mode, "two", tmp_path / mode, domain_id=next_domain_id(), progress=False)
     assert result.processes == "two"
     if mode == "lockstep":

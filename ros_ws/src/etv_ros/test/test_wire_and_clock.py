@@ -74,7 +74,8 @@ def test_one_clock_subscription_feeds_every_member(context):
         deadline = time.monotonic() + 20
         while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
             ex.spin_once(timeout_sec=0.05)
-        assert pub.get_subscription_count() == 1  # the nodes' TimeSources do not subscribe
+        clock_subs = [s for n in (a, b) for s in n.subscriptions if s.topic_name == "/clock"]
+        assert len(clock_subs) == 1  # the dispatch's; the nodes' TimeSources do not subscribe
         pub.publish(Clock(clock=Time(nanoseconds=2_500_000_000).to_msg()))
         while not ticks["b"] and time.monotonic() < deadline:
             ex.spin_once(timeout_sec=0.05)
