@@ -106,12 +106,11 @@ def test_foxglove_live_view(tmp_path, mode, processes):
         got = received[topic]
         assert len(got) > 100, (topic, len(got))
         data = bag.topics[topic]
-        recorded = dict(zip(data.log_time.tolist(), data.values.tolist()))
-        if (
-            mode == "lockstep"
-        ):  # one message per simulated ms: live equals the bag, sample by sample
+        if mode == "lockstep":  # live equals the bag, sample by sample, from where it joined
             assert data.count == 3000  # and the bag lost nothing
-            assert all(recorded[t] == v for t, v in got), topic
+            values = [v for _, v in got]
+            start = len(data.values) - len(values)
+            assert values == data.values[start:].tolist(), topic
         else:
             assert {v for _, v in got} <= set(data.values.tolist()), topic
         times = np.array([t for t, _ in got])

@@ -29,13 +29,18 @@ from __future__ import annotations
 import json
 import os
 import re
+import struct
 import sys
 import time
+from bisect import bisect_right
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from itertools import accumulate, chain
 from pathlib import Path
 
 import yaml
+from mcap.opcode import Opcode
+from mcap.records import MessageIndex
 from mcap.writer import CompressionType, IndexType, Writer
 
 VERSION = 9
@@ -242,6 +247,75 @@ def bag_dir_problem(path: Path) -> str | None:
     return None
 
 
+_MESSAGE_HEAD = struct.Struct("<BQHIQQ")
+"""An MCAP Message record up to its data: opcode 0x05, length, channel, sequence, times."""
+
+
+class _MessageIndex(MessageIndex):
+    """mcap's MessageIndex, its records packed in one call (mcap packs 2 per entry)."""
+
+    def write(self, stream) -> None:
+        stream.start_record(Opcode.MESSAGE_INDEX)
+        stream.write2(self.channel_id)
+        stream.write4(len(self.records) * 16)
+        stream.write(struct.pack(f"<{2 * len(self.records)}Q", *chain.from_iterable(self.records)))
+        stream.finish_record()
+
+
+class _BatchWriter(Writer):
+    """mcap's Writer plus :meth:`add_messages`: a batch of one channel's messages in one
+    call (mcap's ``add_message`` builds a record object per message: about 4 x the cost).
+    It fills the same chunk, index and statistics state as ``add_message`` does
+    (mcap 1.x internals; ``test_bag_writer`` checks the files are byte-identical)."""
+
+    def add_messages(self, channel_id: int, messages: Sequence[tuple[int, int, bytes]]) -> None:
+        """Append ``(log_time, publish_time, data)`` messages, ``sequence`` 0; a chunk is
+        closed after the message that takes it past ``chunk_size``, as ``add_message`` does."""
+        limit = self._Writer__chunk_size
+        ends = list(accumulate(31 + len(m[2]) for m in messages))  # bytes after each message
+        i, base = 0, 0
+        while i < len(messages):
+            room = limit - self._Writer__chunk_builder.count + base
+            j = min(max(bisect_right(ends, room, lo=i) + 1, i + 1), len(messages))
+            self._append(channel_id, messages[i:j])
+            self._Writer__maybe_finalize_chunk()
+            base, i = ends[j - 1], j
+
+    def _append(self, channel_id: int, messages) -> None:
+        chunk = self._Writer__chunk_builder
+        stats = self._Writer__statistics
+        times = [m[0] for m in messages]
+        first, last, n = min(times), max(times), len(messages)
+        stats.message_start_time = (
+            first if stats.message_count == 0 else min(first, stats.message_start_time)
+        )
+        stats.message_end_time = max(last, stats.message_end_time)
+        stats.channel_message_counts[channel_id] += n
+        stats.message_count += n
+        chunk.message_start_time = (
+            first if chunk.num_messages == 0 else min(chunk.message_start_time, first)
+        )
+        chunk.message_end_time = max(chunk.message_end_time, last)
+        index = chunk.message_indices.get(channel_id)
+        if not index:
+            index = chunk.message_indices[channel_id] = _MessageIndex(
+                channel_id=channel_id, records=[]
+            )
+        records = index.records
+        buffer = chunk.record_writer._buffer
+        offset = buffer.tell()
+        head = _MESSAGE_HEAD.pack
+        parts = []
+        for log_time, publish_time, data in messages:
+            size = len(data)
+            records.append((log_time, offset))
+            parts.append(head(5, 22 + size, channel_id, 0, log_time, publish_time))
+            parts.append(data)
+            offset += 31 + size
+        buffer.write(b"".join(parts))
+        chunk.num_messages += n
+
+
 @dataclass
 class _Topic:
     name: str
@@ -289,7 +363,7 @@ class Rosbag2McapWriter:
         self.file_name = f"{self.path.name}_0.mcap"
         self.path.mkdir(parents=True, exist_ok=True)
         self._stream = open(self.path / self.file_name, "wb")
-        self._writer = Writer(
+        self._writer = _BatchWriter(
             self._stream,
             chunk_size=chunk_size,
             compression=CompressionType.NONE,
@@ -337,6 +411,26 @@ class Rosbag2McapWriter:
             self._start = log_time_ns
         if log_time_ns > self._end:
             self._end = log_time_ns
+        now = time.monotonic()
+        if now >= self._next_flush:
+            self._next_flush = now + self._flush_period
+            self._writer.flush()
+
+    def add_messages(self, topic: str, messages: Sequence[tuple[int, int, bytes]]) -> None:
+        """Append a batch of ``(log_time_ns, publish_time_ns, data)`` messages of one topic,
+        in order; the same bag as :meth:`add_message` once per message."""
+        if self.closed:
+            raise BagWriteError(f"bag {str(self.path)!r} is closed")
+        entry = self._channel_of.get(topic)
+        if entry is None:
+            raise BagWriteError(f"topic {topic!r} was not declared when the bag was opened")
+        if not messages:
+            return
+        self._writer.add_messages(entry.channel_id, messages)
+        entry.count += len(messages)
+        self.message_count += len(messages)
+        self._start = min(self._start, min(m[0] for m in messages))
+        self._end = max(self._end, max(m[0] for m in messages))
         now = time.monotonic()
         if now >= self._next_flush:
             self._next_flush = now + self._flush_period

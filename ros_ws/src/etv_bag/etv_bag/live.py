@@ -17,7 +17,7 @@ of once per message, 18 us of their CPU per tick instead of 130 us (11 topics at
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 
 from etv_bag.bag_writer import message_definition
 
@@ -96,17 +96,11 @@ class LiveBridge:
     def url(self) -> str:
         return f"ws://{format_address(self.host, self.port)}"
 
-    def tee(self, add: Callable[[str, bytes, int, int], None]):
-        """``add(topic, data, log_time, publish_time)`` (the bag writer's), then the live view."""
-        log, pending, monotonic = self._log, self._pending, time.monotonic
-
-        def both(topic: str, data: bytes, log_time_ns: int, publish_time_ns: int) -> None:
-            add(topic, data, log_time_ns, publish_time_ns)
-            pending.append((log[topic], data, log_time_ns))
-            if len(pending) >= BATCH or monotonic() >= self._due:
-                self.flush()
-
-        return both
+    def offer(self, topic: str, data: bytes, log_time_ns: int) -> None:
+        """Queue one message for the live view (sent in batches, see :meth:`flush`)."""
+        self._pending.append((self._log[topic], data, log_time_ns))
+        if len(self._pending) >= BATCH or time.monotonic() >= self._due:
+            self.flush()
 
     def flush(self) -> None:
         """Send every pending message to the clients subscribed to its topic."""

@@ -2,9 +2,11 @@
 
 Modes: ``lockstep`` (simulated time on ``/clock``; deterministic, as fast as the
 CPU allows) and ``realtime`` (wall clock, every node on its own timer).
-Layouts: ``--processes one`` (every node in this process, one executor) and
-``--processes many`` (each node its own process, started from its entry point
-with a generated ``--params-file``, as a user would).
+Layouts: ``--processes one`` (every node in this process, one executor),
+``--processes two`` (plant, reference, recorder and the clock here; observer and
+controller together in a second process) and ``--processes many`` (each node its own
+process, started from its entry point with a generated ``--params-file``, as a user
+would).
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -24,6 +27,7 @@ import yaml
 
 from etv_bag.live import DEFAULT_ADDRESS
 from etv_bringup.scenario import Scenario, describe_scenarios, load_scenario
+from etv_core import contract
 from etv_core.text import plain
 from etv_ros.env import prepare_ros_env
 
@@ -40,6 +44,7 @@ _OUTPUT = {
 }
 START_TIMEOUT = 30.0  # [s] for discovery of every node
 STALL_TIMEOUT = 10.0  # [s] a lockstep tick that takes longer aborts the run
+SPIN_SLICE = 0.25  # [s] the lockstep drive loop checks progress and the processes this often
 
 
 class RunError(RuntimeError):
@@ -57,6 +62,8 @@ class RunResult:
     sim_time: float
     wall_time: float
     recorded: dict = field(default_factory=dict)
+    cpu_time: float | None = None
+    """CPU seconds of this process (every thread) over the run; None for ``two``, ``many``."""
 
     @property
     def speed(self) -> float:
@@ -214,10 +221,14 @@ def run_in_process(
     progress: bool = True,
     namespace: str = "/",
     live: tuple[str, int] | None = None,
+    remote: tuple[str, ...] = (),
 ) -> RunResult:
-    """All nodes in one process and one executor; ``live``: serve Foxglove on (host, port)."""
+    """All nodes in one process and one executor; the nodes named in ``remote`` (``--processes
+    two``: :data:`TWO_REMOTE`) in a second process (:mod:`etv_bringup.group`); ``live``:
+    serve Foxglove on (host, port)."""
     import rclpy
     from rclpy.context import Context
+    from rclpy.task import Future
 
     from etv_bag.recorder_node import Recorder
     from etv_core import contract
@@ -226,12 +237,28 @@ def run_in_process(
 
     ctx = Context()
     _init(ctx, domain_id, namespace_args(namespace, lockstep))
-    nodes = []
+    nodes, far = [], []
     executor = None
     try:
         classes = _node_classes()
         params = node_parameters(scenario, gains)
+        far = (
+            [
+                _start_group(
+                    sorted(n for n in params if n in remote),
+                    params,
+                    out,
+                    lockstep,
+                    domain_id,
+                    namespace,
+                )
+            ]
+            if any(n in remote for n in params)
+            else []
+        )
         for name, values in params.items():
+            if name in remote:
+                continue
             if name not in classes:
                 raise RunError(f"node {name} is not available in this installation")
             nodes.append(
@@ -239,19 +266,23 @@ def run_in_process(
                     context=ctx, lockstep=lockstep, parameter_overrides=_to_ros_params(values)
                 )
             )
-        recorder = Recorder(
+        recorder = Recorder(  # in no executor: it polls on its own thread
             str(out),
             context=ctx,
             topics=recorded_topics(lockstep),
             use_sim_time=lockstep,
             custom_data=bag_custom_data(scenario, "lockstep" if lockstep else "realtime"),
             live=_live_bridge(live, recorded_topics(lockstep)),
+            polling=True,
         )
-        nodes.append(recorder)
         executor = make_executor(ctx)
         for node in nodes:
             executor.add_node(node)
+        nodes.append(recorder)
+        recorder.start()
         show = _Progress(scenario.duration, progress)
+        deadline = time.monotonic() + START_TIMEOUT
+        alive = (lambda: _check_alive(far)) if far else (lambda: None)
         if lockstep:
             master = ClockMaster(
                 scenario.ticks,
@@ -260,39 +291,123 @@ def run_in_process(
                 answer_topic=_answer_topic(scenario),
             )
             executor.add_node(master)
-            _wait_matched(executor, nodes + [master], time.monotonic() + START_TIMEOUT)
-            t0 = time.monotonic()
-            ticks = _drive_lockstep(executor, master, show)
+            _wait_matched(executor, nodes + [master], deadline)
+            if far:
+                _wait_remote(
+                    executor, nodes + [master], master, recorder, scenario, remote, deadline, far
+                )
+            t0, cpu0 = time.monotonic(), time.process_time()
+            ticks = _drive_lockstep(executor, master, show, alive)
         else:
-            _wait_matched(executor, nodes, time.monotonic() + START_TIMEOUT)
-            t0 = time.monotonic()
-            end = t0 + scenario.duration
-            while time.monotonic() < end:
-                executor.spin_once(timeout_sec=0.005)
+            _wait_matched(executor, nodes, deadline)
+            if far:
+                _wait_remote(executor, nodes, None, recorder, scenario, remote, deadline, far)
+            t0, cpu0 = time.monotonic(), time.process_time()
+            end, never = t0 + scenario.duration, Future()
+            while (left := end - time.monotonic()) > 0:
+                executor.spin_until_future_complete(never, timeout_sec=min(SPIN_SLICE, left))
+                alive()
                 show(time.monotonic() - t0)
             ticks = None
-        wall = time.monotonic() - t0
+        wall, cpu = time.monotonic() - t0, time.process_time() - cpu0
+        cpu = None if far else cpu  # this process's CPU alone would mislead
         published = _published_counts(nodes)
         if lockstep:
             published[contract.CLOCK_TOPIC] = master.published
+        if lockstep and far:  # the far nodes answered every tick too
+            published.update({t: ticks for t in _produced_topics(scenario)})
+        if far and not lockstep:
+            _stop(far)  # nothing more from there; what they sent is waiting for the recorder
         _drain(executor, recorder, published)
+        _stop(far)
         show(scenario.duration if lockstep else wall, force=True)
         recorder.close()
         return RunResult(
             out,
             "lockstep" if lockstep else "realtime",
-            "one",
+            "two" if far else "one",
             ticks if ticks is not None else nodes[0].loop.tick,
             scenario.duration if lockstep else wall,
             wall,
             dict(recorder.counts),
+            cpu,
         )
     finally:
+        _stop(far)
         if executor is not None:
             executor.shutdown()
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown(context=ctx)
+
+
+TWO_REMOTE = ("etv_observer", "etv_controller")
+"""``--processes two``: these nodes run in the second process; plant, reference, recorder and
+the clock master in this one. A lockstep tick then crosses the process boundary twice (the
+angle out, the command back)."""
+
+_READS = {
+    "etv_plant": lambda sc: ("/etv/voltage",),
+    "etv_reference": lambda sc: (),
+    "etv_observer": lambda sc: ("/etv/angle", "/etv/voltage"),
+    "etv_controller": lambda sc: (
+        ("/etv/estimate/angle", "/etv/estimate/velocity", "/etv/reference")
+        + (("/etv/angle",) if _controller_strategy(sc) == "pid" else ())
+    ),
+}
+"""Topics each node reads (what a far node must have matched before the first tick)."""
+
+
+def _controller_strategy(scenario: Scenario) -> str:
+    return str(scenario.sections.get("controller", {}).get("strategy", "tracking"))
+
+
+def _start_group(names, params, out: Path, lockstep: bool, domain_id: int, namespace: str):
+    """Start ``names`` in one child process with their parameter files in ``out/params``."""
+    param_dir = out / "params"
+    param_dir.mkdir(parents=True, exist_ok=True)
+    for name in names:
+        clean = {k: list(v) if isinstance(v, tuple) else v for k, v in params[name].items()}
+        (param_dir / f"{name}.yaml").write_text(yaml.safe_dump({name: {"ros__parameters": clean}}))
+    cmd = [sys.executable, "-m", "etv_bringup.group", "--params", str(param_dir), "--nodes"]
+    cmd += list(names) + ["--domain-id", str(domain_id), "--namespace", namespace]
+    cmd += ["--lockstep"] if lockstep else []
+    return subprocess.Popen(cmd, env=dict(os.environ, ROS_DOMAIN_ID=str(domain_id)))
+
+
+def _readers(scenario: Scenario, names) -> Counter:
+    """Readers per topic among the scenario's nodes named in ``names``."""
+    return Counter(t for n in scenario.node_parameters() if n in names for t in _READS[n](scenario))
+
+
+def _wait_remote(executor, local_nodes, master, recorder, scenario, remote, deadline, procs):
+    """Spin until the far process's nodes are up: the recorder matched to every producer,
+    each topic they read has a reader per far node, and (lockstep) /clock its subscription
+    in every process; then half a second for the far nodes to match each other."""
+    reads = _readers(scenario, remote)
+    local = Counter(sub.topic_name for node in local_nodes for sub in node.subscriptions)
+    produced = _produced_topics(scenario)
+
+    def ready() -> bool:
+        # /clock: this process's dispatch, the recorder's own, one per far process
+        if master is not None and master.clock_subscribers() < 2 + len(procs):
+            return False
+        if any(recorder.matched().get(t, 0) < 1 for t in produced):
+            return False
+        return all(
+            recorder.count_subscribers(contract.relative(t))
+            >= n + local[recorder.resolve_topic_name(contract.relative(t))]
+            for t, n in reads.items()
+        )
+
+    while not ready():
+        _check_alive(procs)
+        if time.monotonic() > deadline:
+            raise RunError("discovery timed out: the second process's nodes did not come up")
+        executor.spin_once(timeout_sec=0.05)
+    settle = time.monotonic() + 0.5
+    while time.monotonic() < settle:
+        executor.spin_once(timeout_sec=0.05)
 
 
 def _live_bridge(live: tuple[str, int] | None, topics: dict[str, str]):
@@ -344,8 +459,8 @@ def _drive_lockstep(executor, master, show, check=lambda: None) -> int:
     is pending (e.g. that the node processes are alive). Returns the ticks answered."""
     master.start()
     last, last_change = -1, time.monotonic()
-    while not master.done:
-        executor.spin_once(timeout_sec=0.1)
+    while not master.done:  # callbacks run in rclpy's C++ loop; back here every SPIN_SLICE
+        executor.spin_until_future_complete(master.finished, timeout_sec=SPIN_SLICE)
         if master.answered != last:
             last, last_change = master.answered, time.monotonic()
         else:
@@ -454,9 +569,18 @@ def run_processes(
                 answer_topic=_answer_topic(scenario),
             )
             executor.add_node(master)
-            # each lockstep node: TickLoop + TimeSource on /clock; the recorder: TimeSource
+            # one /clock subscription per process (etv_ros.clock_dispatch; the recorder's own)
             matched = _RecorderMatched(master, [*_produced_topics(scenario), contract.CLOCK_TOPIC])
-            while master.clock_subscribers() < 2 * n_nodes + 1 or not matched.all:
+            readers = _readers(scenario, scenario.node_parameters())  # + recorder, master
+            readers.update({t: 1 for t in readers})
+            readers[_answer_topic(scenario)] += 1
+            while (
+                master.clock_subscribers() < n_nodes + 1
+                or not matched.all
+                or any(
+                    master.count_subscribers(contract.relative(t)) < n for t, n in readers.items()
+                )
+            ):
                 _check_alive(procs)
                 if time.monotonic() > deadline:
                     raise RunError(
@@ -611,9 +735,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
     parser.add_argument(
         "--processes",
-        choices=("one", "many"),
+        choices=("one", "two", "many"),
         default="one",
-        help="all nodes in this process, or each node its own process",
+        help="all nodes in this process; two: plant, reference and recorder here, observer "
+        "and controller in a second process; or each node its own process",
     )
     parser.add_argument("--duration", type=float, help="override the scenario's duration [s]")
     parser.add_argument("--seed", type=int, help="override the scenario's seed")
@@ -698,8 +823,13 @@ def run(
 
             shutil.rmtree(out, ignore_errors=True)
         raise
-    runner = run_in_process if processes == "one" else run_processes
-    return runner(scenario, out, mode == "lockstep", domain_id, gains, progress, namespace, live)
+    lockstep = mode == "lockstep"
+    if processes == "many":
+        return run_processes(scenario, out, lockstep, domain_id, gains, progress, namespace, live)
+    remote = TWO_REMOTE if processes == "two" else ()
+    return run_in_process(
+        scenario, out, lockstep, domain_id, gains, progress, namespace, live, remote
+    )
 
 
 def _interrupt(signum, frame):

@@ -9,10 +9,13 @@ from collections.abc import Callable
 from etv_ros.env import prepare_ros_env
 
 
-def run_node(make_node: Callable, args: list[str] | None = None) -> int:
+def run_node(
+    make_node: Callable, args: list[str] | None = None, spin: Callable | None = None
+) -> int:
     """Init rclpy, build the node, spin until Ctrl-C or shutdown, and clean up.
 
-    ``make_node(args)`` gets the non-ROS arguments. Bad params files, bad ROS
+    ``make_node(args)`` gets the non-ROS arguments; ``spin(node, running)``, if given,
+    replaces the executor (it returns once ``running()`` is false). Bad params files, bad ROS
     arguments and domain errors while building the node (bad parameters or
     files) are printed as one line, exit code 2.
     """
@@ -44,10 +47,12 @@ def run_node(make_node: Callable, args: list[str] | None = None) -> int:
     node = None
     try:
         node = make_node(rclpy.utilities.remove_ros_args(argv)[1:])
-        executor = make_executor()
-        executor.add_node(node)
-        while rclpy.ok() and not stop:
-            executor.spin_once(timeout_sec=0.1)
+        if spin is not None:
+            spin(node, lambda: rclpy.ok() and not stop)
+        else:
+            executor = make_executor()
+            executor.add_node(node)
+            spin_while(executor, lambda: rclpy.ok() and not stop)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, TypeError, OSError, ParameterException) as exc:
@@ -128,10 +133,21 @@ def parameter_help(make_node: Callable, names: list[str]) -> str:
         rclpy.try_shutdown(context=ctx)
 
 
+def spin_while(executor, running, slice_sec: float = 0.1) -> None:
+    """Spin until ``running()`` is false, checking it every ``slice_sec``: the callbacks
+    run inside rclpy's C++ loop (``spin_until_future_complete`` on a future nobody
+    completes), not one ``spin_once`` return to Python per event."""
+    from rclpy.task import Future
+
+    never = Future()
+    while running():
+        executor.spin_until_future_complete(never, timeout_sec=slice_sec)
+
+
 def make_executor(context=None):
     """The suite's executor: rclpy's EventsExecutor (about 10x the message rate of
     SingleThreadedExecutor here). Its ``spin()`` never returns in rclpy 7.1.6, so
-    callers loop on ``spin_once(timeout_sec=...)``."""
+    callers loop on :func:`spin_while` (or ``spin_once(timeout_sec=...)``)."""
     from rclpy.experimental import EventsExecutor
 
     return EventsExecutor(context=context)

@@ -24,8 +24,8 @@ Bad timing of the inputs is counted, never fatal:
 * ``clock_jumps``: ``/clock`` messages more than :data:`MAX_CATCHUP_TICKS`
   ahead of the loop; the loop skips to the new time instead of running every
   tick in between (which would hang a node without required inputs).
-* ``timing`` (realtime): jitter, deadline misses and step cost
-  (:class:`etv_ros.timing.TickTiming`).
+* ``timing`` (realtime): lateness, deadline misses and step cost of the timer, which
+  runs on the steady clock (:class:`etv_ros.timing.TickTiming`).
 """
 
 from __future__ import annotations
@@ -37,8 +37,9 @@ from dataclasses import dataclass
 from std_msgs.msg import Float64
 
 from etv_core import contract
-from etv_ros.qos import clock_qos, topic_qos
-from etv_ros.timing import TickTiming
+from etv_ros.qos import topic_qos
+from etv_ros.timing import TickTiming, timer_next_release
+from etv_ros.wire import float64_value
 
 MAX_CATCHUP_TICKS = 100
 """A ``/clock`` jump beyond this many ticks is skipped over (counted in ``clock_jumps``)."""
@@ -132,37 +133,41 @@ class TickLoop:
         self.fresh = {i.topic: 0 for i in self._inputs}
         self._at_tick = {i.topic: 0 for i in self._inputs}
         self.clock_jumps = 0
-        self.timing = None if lockstep else TickTiming(self.period)
+        self._required = [(i.topic, i.lag) for i in self._inputs if i.required]
+        self.timing = None
         self._subs = [
             node.create_subscription(
-                Float64, contract.relative(i.topic), self._make_cb(i.topic), topic_qos()
+                Float64, contract.relative(i.topic), self._make_cb(i.topic), topic_qos(), raw=True
             )
             for i in self._inputs
         ]
-        if lockstep:
-            from rosgraph_msgs.msg import Clock
+        if lockstep:  # the process's one /clock subscription also sets the node's sim time
+            from etv_ros.clock_dispatch import ClockDispatch
 
-            self._clock_sub = node.create_subscription(
-                Clock, contract.CLOCK_TOPIC, self._on_clock, clock_qos()
-            )
+            ClockDispatch.join(node, self._on_clock)
             self._timer = None
-        else:
-            self._timer = node.create_timer(self.period, self._on_timer)
+        else:  # on the steady clock: no jumps of the system clock in the schedule
+            from rclpy.clock import Clock, ClockType
+
+            steady = Clock(clock_type=ClockType.STEADY_TIME)
+            self._timer = node.create_timer(self.period, self._on_timer, clock=steady)
+            self.timing = TickTiming(self.period, timer_next_release(self._timer))
 
     def _make_cb(self, topic: str):
         lag = next(i.lag for i in self._inputs if i.topic == topic)
 
-        def cb(msg: Float64) -> None:
+        def cb(data: bytes) -> None:  # raw: the CDR bytes, no Float64 object built
+            value = float64_value(data)
             self.received[topic] += 1
             if self.lockstep:
                 if self.received[topic] - 1 + lag > self._clock_tick + 1:
                     self.extra[topic] += 1
-                self._queues[topic].append(msg.data)
+                self._queues[topic].append(value)
                 self._try_fire()
             else:
                 if self.received[topic] - self._at_tick[topic] > 1:
                     self.extra[topic] += 1
-                self._latest[topic] = msg.data
+                self._latest[topic] = value
 
         return cb
 
@@ -176,9 +181,8 @@ class TickLoop:
         self.tick += 1
         timing.end()
 
-    def _on_clock(self, msg) -> None:
-        t = msg.clock.sec + msg.clock.nanosec * 1e-9
-        tick = int(round(t / self.period))
+    def _on_clock(self, ns: int) -> None:
+        tick = int(round(ns * 1e-9 / self.period))
         if tick - max(self.tick, self._clock_tick) > MAX_CATCHUP_TICKS:
             self.clock_jumps += 1
             self.tick = tick
@@ -199,7 +203,12 @@ class TickLoop:
         return None
 
     def _try_fire(self) -> None:
+        received = self.received
         while self.tick <= self._clock_tick:
+            tick = self.tick
+            for topic, lag in self._required:  # quick test: message tick - lag not here yet
+                if received[topic] <= tick - lag:
+                    return
             values = {}
             for inp in self._inputs:
                 v = self._value_for(inp, self.tick)
