@@ -14,13 +14,15 @@ import json
 import time
 
 from etv_bringup.loop_figures import format_figures, loop_figures
+from etv_bringup.metrics import RECOVERY_BAND
 from etv_bringup.scenario import load_scenario
 from etv_bringup.simulate import simulate
 from etv_core.parameters import PhysicalParams
 from etv_design.synthesis import loop_gains
 
 GOALS = (
-    "goals: ratio <= 1.15, overshoot <= 2 %, steady-state <= 1e-3 rad, recovery <= 50 ms, "
+    "goals: ratio <= 1.15, overshoot <= 2 %, steady-state <= 1e-3 rad, recovery into "
+    f"{RECOVERY_BAND * 1e3:g} mrad <= 100 ms, "
     "|u| <= 12 V"
 )
 
@@ -63,7 +65,7 @@ def main() -> int:
     gains = loop_gains(base.params)
     nominal = base.physical()
     plant = base.sections["plant"]
-    perturbation = (plant["disturbance.step_time"], plant["disturbance.step_amplitude"])
+    perturbation = base.perturbation_time
     results = {}
     for name, change in variants(nominal).items():
         sections = {**base.sections, "plant": {**plant, **change}}

@@ -15,6 +15,7 @@ from rclpy.serialization import serialize_message
 
 from etv_bag.bag_writer import Rosbag2McapWriter, qos_profile
 from etv_bringup.bag_cli import main
+from etv_bringup.metrics import RECOVERY_BAND
 from etv_core import contract
 
 RATE, SECONDS = 1000.0, 4.0
@@ -132,7 +133,7 @@ def test_metrics_json_matches_construction(bags, capsys):
     assert m["voltage"]["applied_min"] == pytest.approx(-12.0)
     assert m["voltage"]["applied_max"] == pytest.approx(12.0)
     assert m["voltage"]["command_max"] == pytest.approx(30.0 * math.pi / 2)
-    band = 0.02 * math.pi / 2
+    band = RECOVERY_BAND  # absolute, not 2 % of the last step
     rec = m["perturbation"]
     assert rec["source"] == "given" and rec["peak_abs_error"] == pytest.approx(0.2, abs=1e-6)
     assert rec["recovery_time"] == pytest.approx(PERTURB_TAU * math.log(0.2 / band), abs=1.5e-3)
@@ -145,7 +146,7 @@ def test_metrics_json_matches_construction(bags, capsys):
 def test_metrics_text_and_detected_perturbation(bags, capsys):
     code, out, _ = _run(capsys, "metrics", bags[0])
     assert code == 0
-    assert "settling time mean (2 % band)" in out and "IAE" in out and "recovery time" in out
+    assert "settling time mean (2 %/1 mrad band)" in out and "IAE" in out and "recovery time" in out
     code, out, _ = _run(capsys, "metrics", bags[0], "--json")
     rec = json.loads(out)["perturbation"]
     assert rec["source"] == "detected" and rec["time"] == pytest.approx(T_PERTURB, abs=0.02)

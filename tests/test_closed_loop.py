@@ -26,7 +26,7 @@ def gains():
     return loop_gains("dv-e5")
 
 
-def _assert_goals(fig, recovery_ms=50.0):
+def _assert_goals(fig, recovery_ms=100.0):  # issue 10: knock recovery <= 100 ms
     assert fig["edges"] and fig["unsettled"] == 0
     assert fig["max_ratio"] <= 1.15, fig["edges"]
     assert fig["max_overshoot_pct"] <= 2.0
@@ -37,8 +37,7 @@ def _assert_goals(fig, recovery_ms=50.0):
 
 
 def _perturbation(scenario):
-    plant = scenario.sections["plant"]
-    return plant["disturbance.step_time"], plant["disturbance.step_amplitude"]
+    return scenario.perturbation_time
 
 
 def test_paper_scenario_on_the_cores_meets_the_figures(gains):

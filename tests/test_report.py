@@ -77,7 +77,10 @@ def test_report_verdicts_on_a_short_run(report):
     v = {c.what: c.verdict for c in result.claims}
     # 1 s holds the initial move to pi/2 only: settling is measurable, the knock is not
     assert v["Settling time, T-S fuzzy control (2 % band)"] == REPRODUCED
-    assert v["Step perturbation 0.2 rad at t = 6 s: good tracking, small error"] == NOT_TESTABLE
+    assert (
+        v["Step perturbation at t = 6 s (here a knock, a torque pulse): good tracking, small error"]
+        == NOT_TESTABLE
+    )
     assert v["Published K_TS,1..4 with X1 (35) satisfy Theorem 2 (24)-(25)"] == NOT_REPRODUCED
     assert v["ECU output voltage, T-S"] == NOT_REPRODUCED  # the supply saturates
     for _k, m in result.measured.items():

@@ -54,8 +54,14 @@ DISTURBANCE_SPECS = {
     "seed": Spec("seed of d(t)", read_only=True),
     "step_time": Spec("time of the step perturbation [s]", 0.0, 1e6, True),
     "step_amplitude": Spec(
-        "plate displacement of the step perturbation [rad], 0 = off", -3.2, 3.2, True
+        "step perturbation, 0 = off: knock impulse [N m s], unknown-input step in d, "
+        "or teleport displacement [rad]",
+        -1e6,
+        1e6,
+        True,
     ),
+    "step_kind": Spec("step perturbation kind: knock, unknown-input or teleport", read_only=True),
+    "step_width": Spec("duration of the knock's torque pulse [s]", 1e-6, 10.0, True),
     "load_torque": Spec("airflow torque on the plate, positive opening [N m]", -100.0, 100.0, True),
     "load_time": Spec("time the load torque starts [s]", 0.0, 1e6, True),
 }

@@ -8,7 +8,10 @@ current ``current`` [A]. With plate-side constants (gear folded in)::
                - D sgn(theta - theta0) + tau_load + J D2 d
     L i' = u - R i - Kv omega,        u = clip(command, -v_supply, v_supply)
 
-``d`` is the paper's unknown input along ``D = (D1, D2)`` (reduced coordinates).
+``d`` is the paper's unknown input along ``D = (D1, D2)`` (reduced coordinates);
+``D1 d`` moves only a free plate (stiction holds a resting one against it), the
+torque ``J D2 d`` acts on both. The step perturbation (a knock, a step in ``d``, or
+the old displacement named ``teleport``) is :mod:`etv_plant.disturbance`.
 
 Integration: each control period is split into equal sub-steps of at most
 ``max_substep``. Between switching events the model is linear with a constant
@@ -33,6 +36,7 @@ from scipy.linalg import expm
 
 from etv_core.errors import ParameterError
 from etv_core.parameters import PhysicalParams
+from etv_plant.disturbance import StepPerturbation, check_step
 
 BREAKAWAY_SPLIT = 32
 """A sub-step in which the plate breaks away is finished in pieces of h / 32 (the
@@ -51,10 +55,11 @@ class Disturbances:
     * ``d_std``: standard deviation of the paper's white Gaussian ``d(t)``,
       drawn once per control period and held over it (band-limited white noise),
       entering along ``d_direction = (D1, D2)`` (the paper's ``1e3 [1, 1]``).
-    * ``step_time``/``step_amplitude``: the step perturbation, modelled as an
-      instantaneous displacement of the plate by ``step_amplitude`` rad at
-      ``step_time`` (a knock on the plate), clamped to the stops. Disabled when
-      ``step_amplitude == 0``.
+    * ``step_kind``/``step_time``/``step_amplitude``/``step_width``: the step
+      perturbation (:mod:`etv_plant.disturbance`): a ``knock`` (torque pulse,
+      amplitude = angular impulse [N m s] over ``step_width`` s), an
+      ``unknown-input`` step in ``d``, or a ``teleport`` (displacement [rad]).
+      Disabled when ``step_amplitude == 0``.
     * ``load_torque`` from ``load_time`` on: a physical torque on the plate
       (airflow), positive opening.
     """
@@ -64,10 +69,13 @@ class Disturbances:
     seed: int = 0
     step_time: float = 6.0
     step_amplitude: float = 0.0
+    step_kind: str = "knock"
+    step_width: float = 1e-3
     load_torque: float = 0.0
     load_time: float = 0.0
 
     def __post_init__(self):
+        check_step(self.step_kind, self.step_width)
         for name in ("d_std", "step_time", "step_amplitude", "load_torque", "load_time"):
             if not math.isfinite(getattr(self, name)):
                 raise ParameterError(f"{name} must be finite, got {getattr(self, name)!r}")
@@ -141,7 +149,12 @@ class ThrottlePlant:
         self.stuck = True
         self.rejected_commands = 0
         self._dir = 0.0
-        self._step_done = disturbances.step_amplitude == 0.0
+        self._step = StepPerturbation(
+            disturbances.step_kind,
+            disturbances.step_time,
+            disturbances.step_amplitude,
+            disturbances.step_width,
+        )
         self._d_rng = np.random.default_rng(disturbances.seed)
         self._sensor_rng = np.random.default_rng(sensor.seed)
         self._zoh_cache: dict[float, tuple] = {}
@@ -166,15 +179,16 @@ class ThrottlePlant:
         self.voltage_applied = u
         self.disturbance = (
             float(self._d_rng.normal(0.0, self.dist.d_std)) if self.dist.d_std > 0.0 else 0.0
-        )
-        if not self._step_done and self.t + dt > self.dist.step_time:
-            self._step_done = True
-            self.theta = min(max(self.theta + self.dist.step_amplitude, p.theta_min), p.theta_max)
+        ) + self._step.unknown_input(self.t, dt)
+        jump = self._step.displacement(self.t, dt)
+        if jump:
+            self.theta = min(max(self.theta + jump, p.theta_min), p.theta_max)
             self.stuck = False
             self._dir = 0.0
         n = max(1, math.ceil(dt / self.max_substep - 1e-9))
         h = dt / n
         tau_load = self.dist.load_torque if self.t + 0.5 * dt >= self.dist.load_time else 0.0
+        tau_load += self._step.torque(self.t, dt)
         for _ in range(n):
             if self.stuck:
                 self._substep_stuck(h, u, tau_load)
@@ -270,10 +284,6 @@ class ThrottlePlant:
         ):
             s = min(h, p.L / p.R * math.log((self.current - i_inf) / (i_lim - i_inf)))
         self.current = i_inf + (self.current - i_inf) * math.exp(-p.R * s / p.L)
-        d1 = self.dist.d_direction[0] * self.disturbance
-        if d1 != 0.0:
-            self.theta += d1 * s
-            self._clamp_to_stops()
         if s < h:
             self.current = i_lim
             self.stuck = False

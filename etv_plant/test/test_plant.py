@@ -123,18 +123,45 @@ def test_matches_event_driven_solve_ivp_over_paper_scenario():
     assert worst < 1e-4, worst
 
 
-def test_unknown_input_is_seeded_and_enters_along_D():
-    dist = Disturbances(d_std=1e-4, seed=3, d_direction=(1e3, 0.0))
+def test_unknown_input_is_seeded_and_never_moves_a_stuck_plate():
+    dist = Disturbances(d_std=1e-4, seed=3, d_direction=(1e3, 1e3))
     a, b = ThrottlePlant(P, dist, theta_init=0.8), ThrottlePlant(P, dist, theta_init=0.8)
     hold = P.R / P.Kt * (P.m1 * 0.7 + P.D)
+    a.current = b.current = hold / P.R
     ra, rb = run(a, [hold] * 200), run(b, [hold] * 200)
     np.testing.assert_array_equal(ra, rb)
     assert a.disturbance != 0.0
-    assert np.std(np.diff(ra)) > 0.0  # the stuck plate drifts along D1
+    assert np.all(ra == 0.8) and a.stuck  # J D2 d is far inside the friction band
 
 
-def test_step_perturbation_displaces_the_plate_once():
-    dist = Disturbances(step_time=0.01, step_amplitude=-0.2)
+def test_unknown_input_moves_a_free_plate_along_D1():
+    dist = Disturbances(step_kind="unknown-input", step_time=0.0, step_amplitude=1e-3)
+    kw = dict(theta_init=0.8)
+    pushed, free = ThrottlePlant(P, dist, **kw), ThrottlePlant(P, **kw)
+    for plant in (pushed, free):
+        run(plant, [12.0] * 5)  # moving: D1 d = 1 rad/s adds to the angle's rate
+    assert pushed.theta - free.theta == pytest.approx(5e-3, rel=0.2)
+    assert pushed.disturbance == 1e-3
+
+
+def test_knock_is_a_torque_pulse_that_stiction_can_hold():
+    width, impulse = 1e-3, -0.05
+    held = ThrottlePlant(
+        P, Disturbances(step_time=0.01, step_amplitude=-0.1 * P.Fs * width), theta_init=0.8
+    )
+    hold = P.R / P.Kt * (P.m1 * 0.7 + P.D)
+    held.current = hold / P.R
+    assert np.all(run(held, [hold] * 20) == 0.8)  # 10 % of Fs: no motion
+    plant = ThrottlePlant(P, Disturbances(step_time=0.01, step_amplitude=impulse), theta_init=0.8)
+    plant.current = hold / P.R
+    angles = run(plant, [hold] * 12)
+    assert angles[9] == 0.8 and angles[10] < 0.8  # continuous: no jump of the angle
+    kick = impulse / P.J  # -23.8 rad/s, less what friction and back-EMF take
+    assert angles[10] > 0.8 + kick * 1e-3 and kick < plant.omega < 0.7 * kick
+
+
+def test_teleport_displaces_the_plate_once():
+    dist = Disturbances(step_kind="teleport", step_time=0.01, step_amplitude=-0.2)
     plant = ThrottlePlant(P, dist, theta_init=1.0)
     hold = P.R / P.Kt * (P.m1 * 0.9 + P.D)
     plant.current = hold / P.R

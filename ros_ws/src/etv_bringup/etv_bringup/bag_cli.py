@@ -21,7 +21,15 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from etv_bag.bag_reader import BagReadError, read_bag
-from etv_bringup.metrics import MetricsError, aligned_signals, bag_metrics, sample_period
+from etv_bringup.metrics import (
+    RECOVERY_BAND,
+    SETTLING_BAND_FRACTION,
+    SETTLING_BAND_MIN,
+    MetricsError,
+    aligned_signals,
+    bag_metrics,
+    sample_period,
+)
 from etv_core import contract
 
 
@@ -114,7 +122,7 @@ def summary(m: dict) -> list[tuple[str, object, str]]:
         ("duration", m["duration_s"], "s"),
         ("time base", m["time_base"], ""),
         ("reference edges", get("settling", "edges"), ""),
-        ("settling time mean (2 % band)", get("settling", "mean_time"), "s"),
+        ("settling time mean (2 %/1 mrad band)", get("settling", "mean_time"), "s"),
         ("settling time max", get("settling", "max_time"), "s"),
         ("edges not settled", get("settling", "unsettled"), ""),
         ("overshoot max", get("settling", "max_overshoot_pct"), "%"),
@@ -133,6 +141,7 @@ def summary(m: dict) -> list[tuple[str, object, str]]:
         ("observer velocity error max", get("observer", "velocity", "max_abs"), "rad/s"),
         ("perturbation time", get("perturbation", "time"), "s"),
         ("perturbation peak |e|", get("perturbation", "peak_abs_error"), "rad"),
+        ("recovery band (absolute)", get("perturbation", "band"), "rad"),
         ("recovery time", get("perturbation", "recovery_time"), "s"),
         ("messages lost (recorder)", sum(lost.values()) if lost else None, ""),
         ("messages missing (inferred)", sum(d.get("missing") or 0 for d in data), ""),
@@ -268,8 +277,10 @@ def _add_metric_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--band",
         type=float,
-        default=0.02,
-        help="settling band, fraction of each step (default: 0.02)",
+        default=SETTLING_BAND_FRACTION,
+        help=f"settling band, fraction of each step, at least {SETTLING_BAND_MIN * 1e3:g} mrad "
+        f"(default: {SETTLING_BAND_FRACTION}); the recovery band after a perturbation is "
+        f"{RECOVERY_BAND * 1e3:g} mrad, absolute (etv_bringup.metrics)",
     )
     p.add_argument(
         "--perturbation-time",

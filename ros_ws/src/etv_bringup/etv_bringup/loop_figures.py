@@ -1,40 +1,44 @@
 """The closed-loop figures issue 4 asks for, from per-tick signals (pure numpy).
 
-For each reference edge: settling time into a 2 % band (of the step), the
-physical floor for that move (one-switch bang-bang at the supply,
+For each reference edge: settling time into the settling band, the physical
+floor for that move (one-switch bang-bang at the supply,
 :func:`etv_plant.min_time.min_move_time`), their ratio, and the overshoot;
-the steady-state error (max ``|y_d - theta|`` over the last 20 % of each
-segment of at least 0.5 s); recovery after the perturbation into 2 % of its amplitude; the
-voltage range; the observer error. Signals are the truth angle, so sensor
-noise is not counted as tracking error.
+the steady-state error (mean and max ``|y_d - theta|`` over the steady-state
+window of every hold); recovery after the perturbation into the absolute
+recovery band; the voltage range; the observer error. Every band and window is
+defined once, in :mod:`etv_bringup.metrics`. Signals are the truth angle, so
+sensor noise is not counted as tracking error.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from etv_bringup.metrics import edge_responses, find_edges, recovery
+from etv_bringup.metrics import (
+    RECOVERY_BAND,
+    SETTLING_BAND_FRACTION,
+    edge_responses,
+    find_edges,
+    recovery,
+    steady_window,
+)
 from etv_core import contract
 from etv_core.parameters import PhysicalParams
 from etv_plant.min_time import min_move_time
-
-MIN_STEADY_SEGMENT = 0.5
-"""[s] segments shorter than this (e.g. a run that ends just after the perturbation)
-have no steady state and are left out of the steady-state figure."""
 
 
 def loop_figures(
     signals: dict,
     params: PhysicalParams,
     period: float,
-    perturbation: tuple[float, float] | None = None,
-    band: float = 0.02,
+    perturbation: float | None = None,
+    band: float = SETTLING_BAND_FRACTION,
 ) -> dict:
-    """Figures of one run; ``perturbation = (time, amplitude)`` or None."""
+    """Figures of one run; ``perturbation`` is its time [s] or None."""
     ref = np.asarray(signals[contract.REFERENCE])
     theta = np.asarray(signals[contract.TRUTH_ANGLE])
     t = np.arange(ref.size) * period
-    stops = () if perturbation is None else (perturbation[0],)
+    stops = () if perturbation is None else (perturbation,)
     floors = {}
     edges = []
     for r in edge_responses(t, theta, ref, band, stops=stops):
@@ -56,18 +60,19 @@ def loop_figures(
         )
     bounds = np.concatenate([[0], find_edges(ref), [ref.size]])
     if perturbation is not None:
-        bounds = np.union1d(bounds, [np.searchsorted(t, perturbation[0])])
+        bounds = np.union1d(bounds, [np.searchsorted(t, perturbation)])
     steady = []
     for a, b in zip(bounds[:-1], bounds[1:]):
-        tail = slice(a + int(0.8 * (b - a)), b)
-        if (b - a) * period >= MIN_STEADY_SEGMENT:
-            steady.append(float(np.max(np.abs(ref[tail] - theta[tail]))))
+        window = steady_window(int(a), int(b), period)
+        if window is not None:
+            steady.append(np.abs(ref[window] - theta[window]))
     out = {
         "edges": edges,
         "max_ratio": max((e["ratio"] for e in edges if e["ratio"] is not None), default=None),
         "unsettled": sum(e["ratio"] is None for e in edges),
         "max_overshoot_pct": max((e["overshoot_pct"] for e in edges), default=0.0),
-        "steady_state_error_max": max(steady, default=None),
+        "steady_state_error_mean": float(np.mean(np.concatenate(steady))) if steady else None,
+        "steady_state_error_max": float(max(np.max(w) for w in steady)) if steady else None,
         "voltage_min": float(np.min(signals[contract.VOLTAGE])),
         "voltage_max": float(np.max(signals[contract.VOLTAGE])),
         "recovery": None,
@@ -79,14 +84,14 @@ def loop_figures(
         err = np.asarray(signals[est]) - np.asarray(signals[truth])
         out[key + "_rms"] = float(np.sqrt(np.mean(err**2)))
         out[key + "_max"] = float(np.max(np.abs(err)))
-    if perturbation is not None and perturbation[0] < t[-1]:
+    if perturbation is not None and perturbation < t[-1]:
         later = t[find_edges(ref)]
-        later = later[later > perturbation[0]]
+        later = later[later > perturbation]
         rec = recovery(
             t,
             ref - theta,
-            perturbation[0],
-            band * abs(perturbation[1]),
+            perturbation,
+            RECOVERY_BAND,
             float(later[0]) if later.size else None,
         )
         out["recovery"] = rec
@@ -113,9 +118,11 @@ def format_figures(fig: dict) -> str:
             else f"{1e3 * rec['recovery_time']:.1f} ms"
         )
         recovered = f"{when} (band {rec['band']:.3g} rad, peak {rec['peak_abs_error']:.3g} rad)"
+    mean, peak = fig["steady_state_error_mean"], fig["steady_state_error_max"]
+    steady = "-" if peak is None else f"mean {mean:.3g}, max {peak:.3g} rad"
     lines += [
-        f"  steady-state |error| max      {fig['steady_state_error_max']:.3g} rad",
-        f"  perturbation recovery (2 %)   {recovered}",
+        f"  steady-state |error|          {steady}",
+        f"  perturbation recovery         {recovered}",
         f"  voltage range                 [{fig['voltage_min']:.2f}, {fig['voltage_max']:.2f}] V",
         f"  observer angle error          RMS {fig['observer_angle_rms']:.3g}, "
         f"max {fig['observer_angle_max']:.3g} rad",

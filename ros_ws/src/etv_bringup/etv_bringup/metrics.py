@@ -3,12 +3,22 @@
 The array functions take plain time and value arrays; :func:`bag_metrics`
 applies them to a :class:`etv_bag.bag_reader.Bag`.
 
-Conventions: tracking error ``e = y_d - y`` (reference minus measured angle);
-settling time is measured from each reference edge until the angle enters, and
-then stays in, a band of ``band`` (2 %) of that edge's step size around the new
-reference, within the segment up to the next edge (``None`` if it never does);
-overshoot is the excursion beyond the new reference, in percent of the step;
-steady-state error is the mean of ``e`` over the last 10 % of the segment.
+The one definition of every figure (used by ``etv-bag metrics``, the loop
+figures, the benchmarks, ``etv-report`` and the README):
+
+* tracking error ``e = y_d - y`` (reference minus angle);
+* **settling band** of an edge: :func:`settling_band`, 2 % of the step or
+  :data:`SETTLING_BAND_MIN` (1 mrad), whichever is larger (2 % of a 0.02 rad step
+  is 0.4 mrad, the sensor's resolution: no angle could be shown inside it);
+  settling time runs from the edge until the angle enters, and then stays in, the
+  band around the new reference, within the segment up to the next edge (``None``
+  if it never does);
+* overshoot: the excursion beyond the new reference, in percent of the step;
+* **steady-state window**: :func:`steady_window`, the last third
+  (:data:`STEADY_FRACTION`) of a hold (segment between edges) of at least
+  :data:`MIN_HOLD` (0.3 s); steady-state error is ``e`` over it (mean, max);
+* **recovery band** after a perturbation: :data:`RECOVERY_BAND`, absolute,
+  4 mrad (independent of the last step: a 2 % band of a pi/2 step would be 31 mrad).
 """
 
 from __future__ import annotations
@@ -19,6 +29,29 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from etv_core import contract
+
+SETTLING_BAND_FRACTION = 0.02
+"""Settling band as a fraction of the step."""
+SETTLING_BAND_MIN = 1e-3
+"""[rad] the smallest settling band (sensor resolution 0.4 mrad, noise 0.2 mrad)."""
+RECOVERY_BAND = 4e-3
+"""[rad] |e| within which the plate counts as recovered from a perturbation."""
+STEADY_FRACTION = 1.0 / 3.0
+"""The steady-state window is this last fraction of a hold."""
+MIN_HOLD = 0.3
+"""[s] holds shorter than this have no steady-state window."""
+
+
+def settling_band(step: float, fraction: float = SETTLING_BAND_FRACTION) -> float:
+    """Half-width [rad] of the settling band of an edge of size ``step``."""
+    return max(fraction * abs(step), SETTLING_BAND_MIN)
+
+
+def steady_window(a: int, b: int, period: float) -> slice | None:
+    """Sample window of the steady state of the hold ``[a, b)`` (None if too short)."""
+    if (b - a) * period < MIN_HOLD - 1e-9:
+        return None
+    return slice(b - max(1, int(round((b - a) * STEADY_FRACTION))), b)
 
 
 class MetricsError(ValueError):
@@ -34,7 +67,8 @@ class EdgeResponse:
     after: float  # reference after the edge [rad]
     settling_time: float | None  # [s] after the edge; None: not settled before the next edge
     overshoot_pct: float  # [% of the step]
-    steady_state_error: float  # mean y_d - y over the last 10 % of the segment [rad]
+    steady_state_error: float  # mean y_d - y over the segment's last third [rad]
+    band: float = SETTLING_BAND_MIN  # settling band half-width [rad]
 
     @property
     def step(self) -> float:
@@ -75,11 +109,12 @@ def find_edges(ref, min_step: float | None = None) -> np.ndarray:
 
 
 def step_response(
-    t, y, t_edge: float, before: float, after: float, band: float = 0.02
+    t, y, t_edge: float, before: float, after: float, band: float = SETTLING_BAND_FRACTION
 ) -> EdgeResponse:
     """Settling time, overshoot and steady-state error of ``y`` over one segment.
 
-    ``t``/``y`` are the samples from the edge to the end of the segment.
+    ``t``/``y`` are the samples from the edge to the end of the segment; the band
+    is :func:`settling_band` with ``band`` as the fraction of the step.
     """
     t, y = np.asarray(t, dtype=float), np.asarray(y, dtype=float)
     _check(t, y)
@@ -88,7 +123,8 @@ def step_response(
     step = after - before
     if step == 0.0:
         raise MetricsError("a step response needs a non-zero step")
-    outside = np.abs(y - after) > band * abs(step)
+    half = settling_band(step, band)
+    outside = np.abs(y - after) > half
     if not outside.any():
         settling = float(t[0] - t_edge)
     elif outside[-1]:
@@ -96,7 +132,7 @@ def step_response(
     else:
         settling = float(t[np.flatnonzero(outside)[-1] + 1] - t_edge)
     overshoot = max(0.0, float(np.max(np.sign(step) * (y - after)))) / abs(step) * 100.0
-    tail = y[-max(1, y.size // 10) :]
+    tail = y[-max(1, int(round(y.size * STEADY_FRACTION))) :]
     return EdgeResponse(
         float(t_edge),
         float(before),
@@ -104,11 +140,12 @@ def step_response(
         settling,
         overshoot,
         float(np.mean(after - tail)),
+        half,
     )
 
 
 def edge_responses(
-    t, y, ref, band: float = 0.02, min_step: float | None = None, stops=()
+    t, y, ref, band: float = SETTLING_BAND_FRACTION, min_step: float | None = None, stops=()
 ) -> list[EdgeResponse]:
     """One :class:`EdgeResponse` per reference edge (``y`` and ``ref`` on the same ``t``).
 
@@ -164,7 +201,9 @@ def detect_step(t, d, window: int = 20, k_sigma: float = 8.0) -> float | None:
     return float(t[beyond[0] + window - 1])
 
 
-def recovery(t, e, t_perturbation: float, band_abs: float, t_end: float | None = None) -> dict:
+def recovery(
+    t, e, t_perturbation: float, band_abs: float = RECOVERY_BAND, t_end: float | None = None
+) -> dict:
     """Peak ``|e|`` after ``t_perturbation`` and the time until ``|e|`` stays within ``band_abs``.
 
     Looks at ``[t_perturbation, t_end)``; ``recovery_time`` is None if ``|e|``
@@ -326,7 +365,7 @@ def find_perturbation(bag, t, sig, given: float | None = None) -> tuple[float | 
 
 def bag_metrics(
     bag,
-    band: float = 0.02,
+    band: float = SETTLING_BAND_FRACTION,
     perturbation_time: float | None = None,
     base: str = "auto",
     min_step: float | None = None,
@@ -372,6 +411,7 @@ def bag_metrics(
             settled = [r.settling_time for r in edges if r.settling_time is not None]
             result["settling"] = {
                 "band": band,
+                "band_min": SETTLING_BAND_MIN,
                 "edges": len(edges),
                 "unsettled": len(edges) - len(settled),
                 "mean_time": float(np.mean(settled)) if settled else None,
@@ -382,10 +422,8 @@ def bag_metrics(
                 ),
             }
         if tp is not None:
-            prior = [r for r in edges if r.time <= tp]
             later = [r.time for r in edges if r.time > tp]
-            step = abs(prior[-1].step) if prior else float(np.ptp(ref)) or 1.0
-            rec = recovery(t, e, tp, band * step, later[0] if later else None)
+            rec = recovery(t, e, tp, RECOVERY_BAND, later[0] if later else None)
             result["perturbation"] = dict(rec, source=source)
     volts = {}
     for key, topic in (("command", contract.VOLTAGE), ("applied", contract.TRUTH_VOLTAGE_APPLIED)):

@@ -98,6 +98,7 @@ def measure(strategy: str, bag_dir: Path) -> Measured:
         bag_metrics,
         edge_responses,
         find_edges,
+        steady_window,
         step_response,
     )
 
@@ -142,7 +143,11 @@ def measure(strategy: str, bag_dir: Path) -> Measured:
         )
     edges += [dict(ed, initial=False) for ed in m["edges"]]
     out.edges = edges
-    windows = [(a + (b - a) // 2, b) for a, b in _segments(n, cuts)]
+    windows = [
+        (w.start, w.stop)
+        for w in (steady_window(a, b, dt) for a, b in _segments(n, cuts))
+        if w is not None
+    ]
     if windows:
         idx = np.concatenate([np.arange(a, b) for a, b in windows])
         out.steady_abs_error = float(np.mean(np.abs(e[idx])))
@@ -390,7 +395,7 @@ def claims(ms: dict[str, Measured], floors: dict, facts: dict, ev) -> list[Claim
         v, why = (
             REPRODUCED,
             (
-                f"mean |y_d - theta| over the second half of every segment "
+                f"mean |y_d - theta| over the steady-state windows "
                 f"{ts.steady_abs_error:.2e} rad <= 4e-2 rad (and the maximum "
                 f"{ts.steady_max_error:.2e} rad)"
             ),
@@ -466,15 +471,16 @@ def claims(ms: dict[str, Measured], floors: dict, facts: dict, ev) -> list[Claim
         v, why = (
             REPRODUCED,
             (
-                f"the plate is back within {p['band']:.3f} rad (2 % of the last "
-                f"step) {p['recovery_time'] * 1e3:.0f} ms after the knock"
+                f"the plate is back within {p['band']:.3f} rad (absolute) "
+                f"{p['recovery_time'] * 1e3:.0f} ms after the knock"
             ),
         )
     else:
         v, why = NOT_REPRODUCED, "no recovery within 0.25 s"
     out.append(
         Claim(
-            "Step perturbation 0.2 rad at t = 6 s: good tracking, small error",
+            "Step perturbation at t = 6 s (here a knock, a torque pulse): good tracking, "
+            "small error",
             "qualitative (fig. 8)",
             vals,
             v,
@@ -823,7 +829,9 @@ def render(
         f"baseline is within a factor {TOLERANCE:g} of it (as bad as claimed); a claimed ratio "
         f"is reproduced when the measured one is at least 1/{TOLERANCE:g} of it; *not testable* "
         "when the paper gives no number to test or the run cannot decide. Steady state means "
-        "the second half of every segment between reference edges and the perturbation.",
+        "the last third of every segment of at least 0.3 s between reference edges and the "
+        "perturbation (etv_bringup.metrics.steady_window); settling bands are 2 % of the step "
+        "or 1 mrad, whichever is larger; the recovery band after the knock is 4 mrad, absolute.",
         "",
         "## The paper's claims against our measurements",
         "",
@@ -918,7 +926,9 @@ def render(
         "compare_observer_error.png": "Velocity estimation error of the two observers: the "
         "NUIO (T-S) and the switched UIO (the PID uses none).",
         "compare_edge_zoom.png": "Zoom on one reference edge.",
-        "compare_perturbation.png": "Zoom on the 0.2 rad step perturbation (after fig. 8).",
+        "compare_perturbation.png": (
+            "Zoom on the knock at t = 6 s (the paper's step perturbation, after fig. 8)."
+        ),
     }
     for p in figures:
         lines += [f"![{p.name}]({_rel(p, out.parent)})", "", captions.get(p.name, ""), ""]

@@ -98,7 +98,6 @@ def with_controller(scenario: Scenario, controller: str) -> Scenario:
 
 def bag_custom_data(scenario: Scenario, mode: str) -> dict:
     """What the bag records about the run (``custom_data`` in metadata.yaml)."""
-    plant = scenario.node_parameters()["etv_plant"]
     data = {
         "scenario": scenario.name,
         "params": scenario.params,
@@ -110,8 +109,8 @@ def bag_custom_data(scenario: Scenario, mode: str) -> dict:
         data["controller"] = str(
             scenario.sections.get("controller", {}).get("strategy", "tracking")
         )
-    if plant.get("disturbance.step_amplitude", 0.0):
-        data["perturbation_time"] = str(float(plant.get("disturbance.step_time", 6.0)))
+    if scenario.perturbation_time is not None:
+        data["perturbation_time"] = str(scenario.perturbation_time)
     return data
 
 

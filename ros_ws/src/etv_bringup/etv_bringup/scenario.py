@@ -93,6 +93,14 @@ class Scenario:
         return params
 
     @property
+    def perturbation_time(self) -> float | None:
+        """When the plant's step perturbation acts [s] (None: no perturbation)."""
+        plant = self.sections.get("plant", {})
+        if not plant.get("disturbance.step_amplitude", 0.0):
+            return None
+        return float(plant.get("disturbance.step_time", 6.0))
+
+    @property
     def ticks(self) -> int:
         return int(round(self.duration * self.rate_hz))
 

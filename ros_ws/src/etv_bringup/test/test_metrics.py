@@ -38,7 +38,8 @@ def test_first_order_settling_time_is_tau_ln50():
     r = step_response(t, y, 0.0, 0.0, 1.0, band=0.02)
     assert r.settling_time == pytest.approx(tau * math.log(50.0), abs=DT)
     assert r.overshoot_pct == 0.0
-    assert r.steady_state_error == pytest.approx(0.0, abs=1e-7)
+    tail = t[-round(t.size / 3) :]  # the steady-state window: the segment's last third
+    assert r.steady_state_error == pytest.approx(np.mean(np.exp(-tail / tau)), rel=1e-9)
     r5 = step_response(t, y, 0.0, 0.0, 1.0, band=0.05)
     assert r5.settling_time == pytest.approx(tau * math.log(20.0), abs=DT)
 
@@ -170,3 +171,18 @@ def test_segment_stops_at_a_perturbation():
     assert whole.settling_time is None  # the offset after 2 s never goes away
     [cut] = edge_responses(t, y, ref, stops=(2.0,))
     assert cut.settling_time == pytest.approx(tau * math.log(50.0), abs=DT)
+
+
+def test_bands_are_two_percent_or_one_mrad_and_recovery_is_absolute():
+    from etv_bringup.metrics import RECOVERY_BAND, settling_band, steady_window
+
+    assert settling_band(0.6) == pytest.approx(0.012)
+    assert settling_band(-0.02) == 1e-3  # 2 % would be 0.4 mrad, the sensor's resolution
+    assert RECOVERY_BAND == 4e-3
+    t = np.arange(0.0, 1.0, DT)
+    y = _first_order(t, 0.0, 0.0, 0.02, 0.01)  # a 20 mrad step: 1 mrad band, not 0.4
+    r = step_response(t, y, 0.0, 0.0, 0.02)
+    assert r.band == 1e-3
+    assert r.settling_time == pytest.approx(0.01 * math.log(20.0), abs=DT)
+    assert steady_window(0, 299, DT) is None  # a hold under 0.3 s has no steady state
+    assert steady_window(0, 300, DT) == slice(200, 300)
