@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from etv_controller.reference_ff import ReferenceDerivatives
 from etv_core.errors import ParameterError
 
 PDC_STRATEGIES = ("tracking", "paper")
@@ -37,8 +38,10 @@ class ControllerConfig:
     """Tuning of the PDC core beyond the LMI gains."""
 
     strategy: str = "tracking"
-    ki: float = 3000.0  # integral gain [V/(rad s)]
-    integral_zone: float = 0.05  # |y_d - x_hat_1| below which the integrator runs [rad]
+    ki: float = 10000.0  # integral gain [V/(rad s)]
+    integral_zone: float = 0.005  # |y_d - x_hat_1| below which the integrator runs [rad]
+    friction_band: float = 5e-4  # |e| over which friction compensation ramps in [rad], 0 = off
+    reference_feedforward: bool = True  # feed the reference's velocity and acceleration forward
     v_supply: float = 12.0  # saturation [V]
     fallback_ticks: int = 10  # consecutive rejected ticks before the safe 0 V command
 
@@ -55,7 +58,11 @@ class ControllerConfig:
             raise ParameterError(
                 f"strategy must be one of {', '.join(STRATEGIES)}, got {self.strategy!r}"
             )
-        for name in ("ki", "integral_zone", "v_supply"):
+        if not isinstance(self.reference_feedforward, bool):
+            raise ParameterError(
+                f"reference_feedforward must be true or false, got {self.reference_feedforward!r}"
+            )
+        for name in ("ki", "integral_zone", "friction_band", "v_supply"):
             v = getattr(self, name)
             if (
                 isinstance(v, bool)
@@ -96,10 +103,15 @@ class PDCController:
         self.config = config
         self._membership = gains.membership_functions()
         self._K = np.asarray(gains.K, dtype=float)[:, 0, :]  # (r, n)
-        self._x10 = gains.reduced_params().x10
+        plate = gains.reduced_params()
+        self._x10 = plate.x10
+        self._mu = plate.mu
         self._a21 = float(gains.A[0, 1, 0])
+        self._av = float(gains.A[0, 1, 1])
         self._b = float(gains.B[0, 1, 0])
         self._f2 = np.asarray(gains.offsets, dtype=float)[:, 1]  # (r,)
+        vs = config.v_supply
+        self._ref = ReferenceDerivatives(abs(self._b) * vs, abs(self._b * vs / self._av))
         self.z = 0.0
         self.u = 0.0
         self.rejected = 0
@@ -110,6 +122,7 @@ class PDCController:
     def reset(self) -> None:
         self.z = 0.0
         self.u = 0.0
+        self._ref.reset()
 
     def update(self, dt: float, x_hat, y_d: float) -> float:
         """The voltage command for this tick; holds on ``dt == 0`` only the integrator.
@@ -129,10 +142,20 @@ class PDCController:
             u = -(h @ (self._K @ np.array([x1, x2])) + y_d)
             self.u = min(max(float(u), -vs), vs)
             return self.u
+        v, a = self._ref.update(dt, y_d)
+        if self._ref.edge:  # a new set point: what the integrator held belonged to the last
+            self.z = 0.0
+        if not self.config.reference_feedforward:
+            v, a = 0.0, 0.0
         h = self._weights(x1, x2)
-        u_fb = -float(h @ (self._K @ np.array([x1 - y_d, x2])))
-        h_ref = self._weights(y_d, 0.0)
-        u_ff = -(self._a21 * (y_d - self._x10) + float(h_ref @ self._f2)) / self._b
+        u_fb = -float(h @ (self._K @ np.array([x1 - y_d, x2 - v])))
+        h_ref = self._weights(y_d, v)
+        u_ff = (
+            a - self._av * v - self._a21 * (y_d - self._x10) - float(h_ref @ self._f2)
+        ) / self._b
+        band = self.config.friction_band
+        if v == 0.0 and band > 0.0:  # at rest the friction offsets cancel: push through stiction
+            u_ff += self._mu / self._b * min(max((y_d - x1) / band, -1.0), 1.0)
         u = u_fb + u_ff + self.z
         self.z = conditional_integral(self.z, y_d - x1, u, dt, self.config)
         self.u = min(max(u, -vs), vs)

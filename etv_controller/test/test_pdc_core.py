@@ -29,7 +29,7 @@ def test_feed_forward_at_rest_is_the_spring_hold_voltage(gains, ref):
 
 
 def test_feedback_is_minus_k_times_the_error(gains):
-    ctrl = PDCController(gains, ControllerConfig(ki=0.0))
+    ctrl = PDCController(gains, ControllerConfig(ki=0.0, friction_band=0.0))
     ref, e = 0.8, np.array([0.004, -0.3])
     u0 = ctrl.update(1e-3, (ref, -0.3), ref)  # same premises, zero angle error
     u1 = ctrl.update(1e-3, (ref + e[0], e[1]), ref)
@@ -45,6 +45,36 @@ def test_saturation_and_anti_windup(gains):
     for _ in range(100):
         ctrl.update(1e-3, (0.59, 0.0), 0.6)  # small constant error inside the zone
     assert ctrl.z == pytest.approx(5000.0 * 0.01 * 1e-3 * 100, rel=1e-6)
+
+
+@pytest.mark.parametrize("e", [2e-3, -2e-3, 2e-4])
+def test_friction_compensation_at_rest_pushes_towards_the_reference(gains, e):
+    plain = PDCController(gains, ControllerConfig(ki=0.0, friction_band=0.0))
+    comp = PDCController(gains, ControllerConfig(ki=0.0, friction_band=5e-4))
+    ref = 0.8
+    mu_volts = P.Fs * P.R / P.Kt  # 1.11 V: the stiction band in volts
+    extra = comp.update(1e-3, (ref - e, 0.0), ref) - plain.update(1e-3, (ref - e, 0.0), ref)
+    assert extra == pytest.approx(mu_volts * max(-1.0, min(1.0, e / 5e-4)), rel=1e-6)
+
+
+def test_reference_velocity_and_acceleration_are_fed_forward(gains):
+    """On a smooth reference the law adds the model's inverse along the trajectory (velocity,
+    acceleration, friction in the direction of motion) and stops braking the velocity."""
+    ff = PDCController(gains, ControllerConfig(ki=0.0))
+    static = PDCController(gains, ControllerConfig(ki=0.0, reference_feedforward=False))
+    w, dt = 2 * math.pi * 2.0, 1e-3
+    diff = []
+    for k in range(60):
+        t = k * dt
+        r, v = 0.75 - 0.3 * math.cos(w * t), 0.3 * w * math.sin(w * t)
+        diff.append(ff.update(dt, (r, v), r) - static.update(dt, (r, v), r))
+    # at t = 59 ms: r'' = 0.3 w^2 cos(w t) ~ 31 rad/s^2, r' ~ 3.6 rad/s; b ~ 121.6 rad/s^2/V
+    red = gains.reduced_params()
+    t = 59 * dt
+    acc, vel = 0.3 * w * w * math.cos(w * t), 0.3 * w * math.sin(w * t)
+    k2 = float(ff._weights(r, v) @ ff._K[:, 1])  # static: -k2 x2; 2-DOF: -k2 (x2 - r')
+    expected = k2 * vel + (acc - red.av * vel + red.mu) / red.b  # + friction, moving up
+    assert diff[-1] == pytest.approx(expected, rel=0.02)
 
 
 def test_papers_law_20(gains):

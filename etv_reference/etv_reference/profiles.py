@@ -134,6 +134,39 @@ def load_profile(path: str | Path) -> Profile:
     return Profile(times=data[:, 0], angles=data[:, 1])
 
 
+MAX_ACCELERATION = 1.0e6
+"""[rad/s^2] a profile's second derivative beyond this is no pedal trace: 700 times what the
+dv-e5 plate can do at 12 V (1.46e3 rad/s^2), and more than any angle within the stops sampled
+at 1 kHz can show (2 x 1.7 rad x (1 kHz)^2 = 3.4e6 needs a full-range jump every tick)."""
+
+
+def check_profile(
+    profile: Profile, path, lo: float, hi: float, max_acceleration: float = MAX_ACCELERATION
+) -> None:
+    """Raise :class:`ParameterError` (one line naming the file and the row) for an angle
+    outside ``[lo, hi]`` or an acceleration (second difference on the profile's own time
+    grid) beyond ``max_acceleration``."""
+    t, a = profile.times, profile.angles
+    out = np.flatnonzero((a < lo) | (a > hi))
+    if out.size:
+        i = int(out[0])
+        raise ParameterError(
+            f"csv profile {path}: angle {a[i]:g} rad at t = {t[i]:g} s is outside the stops "
+            f"[{lo:g}, {hi:g}] rad"
+        )
+    if t.size < 3:
+        return
+    slope = np.diff(a) / np.diff(t)
+    acc = 2.0 * np.diff(slope) / (t[2:] - t[:-2])
+    i = int(np.argmax(np.abs(acc)))
+    if abs(acc[i]) > max_acceleration:
+        raise ParameterError(
+            f"csv profile {path}: acceleration {acc[i]:.3g} rad/s^2 at t = {t[i + 1]:g} s "
+            f"exceeds {max_acceleration:g} rad/s^2 (times in seconds? a step needs at "
+            "least one 1 ms tick)"
+        )
+
+
 def _is_number(cell: str) -> bool:
     try:
         float(cell)

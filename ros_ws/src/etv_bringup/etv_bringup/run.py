@@ -538,7 +538,8 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="scenarios (name, or a path to a scenario YAML file):\n"
         + describe_scenarios()
         + "\n\nexample: etv-run --scenario paper --mode lockstep --duration 10 --seed 1 "
-        "--out bags/paper",
+        "--out bags/paper\n"
+        "         etv-run --reference pedal.csv --controller pid   # a recorded pedal trace",
     )
     parser.add_argument("--scenario", default="paper", help="scenario name or file (default paper)")
     parser.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
@@ -547,6 +548,14 @@ def build_parser() -> argparse.ArgumentParser:
         choices=("one", "many"),
         default="one",
         help="all nodes in this process, or each node its own process",
+    )
+    parser.add_argument(
+        "--reference",
+        type=Path,
+        metavar="FILE.csv",
+        help="follow this time,angle CSV (seconds, rad; linear interpolation; a header line "
+        "is optional) instead of the scenario's reference; the run lasts until its last time "
+        "unless --duration is given. Angles must lie within the plant's stops",
     )
     parser.add_argument("--duration", type=float, help="override the scenario's duration [s]")
     parser.add_argument("--seed", type=int, help="override the scenario's seed")
@@ -627,6 +636,8 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, _interrupt)  # stop like Ctrl-C: close the bag
     try:
         scenario = load_scenario(opts.scenario).with_overrides(opts.duration, opts.seed)
+        if opts.reference is not None:
+            scenario = scenario.with_reference_file(opts.reference, opts.duration)
         if opts.controller is not None:
             scenario = with_controller(scenario, opts.controller)
         print(

@@ -83,6 +83,33 @@ class Scenario:
         changes = {k: v for k, v in (("duration", duration), ("seed", seed)) if v is not None}
         return dataclasses.replace(self, **changes)
 
+    def with_reference_file(self, path: str | Path, duration: float | None = None) -> Scenario:
+        """This scenario following the ``time,angle`` CSV ``path`` (linear interpolation),
+        for ``duration`` s or, if None, until the profile's last time. Raises
+        :class:`ParameterError` (one line) for a file the plate cannot follow."""
+        from etv_reference.profiles import check_profile, load_profile
+
+        path = Path(path).resolve()
+        profile = load_profile(path)
+        p = self.physical()
+        check_profile(profile, path, p.theta_min, p.theta_max)
+        reference = {
+            **self.sections.get("reference", {}),
+            "kind": "csv",
+            "csv_path": str(path),
+            "angle_min": float(p.theta_min),
+            "angle_max": float(p.theta_max),
+        }
+        end = float(profile.times[-1]) if duration is None else duration
+        if not end > 0.0:
+            raise ParameterError(f"csv profile {path}: last time {end:g} s; need a duration > 0")
+        return dataclasses.replace(
+            self,
+            sections={**self.sections, "reference": reference},
+            duration=end,
+            description=f"{self.description}; reference {path.name}",
+        )
+
     def physical(self) -> PhysicalParams:
         params = load_parameter_set(self.params)
         if not isinstance(params, PhysicalParams):

@@ -24,7 +24,7 @@ from etv_observer.residual import MonitoredObserver, ResidualConfig
 from etv_observer.strategies import make_observer
 from etv_plant.faults import FaultInjector, Faults
 from etv_plant.plant import Disturbances, Sensor, ThrottlePlant
-from etv_reference.profiles import Reference, ReferenceConfig
+from etv_reference.profiles import Profile, Reference, ReferenceConfig
 
 
 def _prefixed(values: dict, prefix: str) -> dict:
@@ -36,8 +36,9 @@ def _fields(cls, values: dict) -> dict:
     return {k: v for k, v in values.items() if k in names}
 
 
-def build_cores(scenario: Scenario, gains):
-    """Plant, reference, observer and controller cores configured by ``scenario``."""
+def build_cores(scenario: Scenario, gains, profile: Profile | None = None):
+    """Plant, reference, observer and controller cores configured by ``scenario``
+    (``profile``: an already loaded profile for a ``csv`` reference)."""
     params = scenario.node_parameters()
     plant_p = params["etv_plant"]
     physical = PhysicalParams(**_fields(PhysicalParams, plant_p))  # set + section overrides
@@ -48,7 +49,7 @@ def build_cores(scenario: Scenario, gains):
         theta_init=plant_p.get("theta_init"),
     )
     reference = Reference(
-        ReferenceConfig(**_fields(ReferenceConfig, params.get("etv_reference", {})))
+        ReferenceConfig(**_fields(ReferenceConfig, params.get("etv_reference", {}))), profile
     )
     # every strategy (controller and observer sections' ``strategy``): etv_controller.strategies
     observer = make_observer(
@@ -62,9 +63,10 @@ def build_cores(scenario: Scenario, gains):
     return plant, reference, observer, controller
 
 
-def simulate(scenario: Scenario, gains) -> dict[str, np.ndarray]:
-    """Run ``scenario`` on the cores; one array per contract topic, one value per tick."""
-    plant, reference, core, controller = build_cores(scenario, gains)
+def simulate(scenario: Scenario, gains, profile: Profile | None = None) -> dict[str, np.ndarray]:
+    """Run ``scenario`` on the cores; one array per contract topic, one value per tick
+    (``profile``: the reference's samples for a ``csv`` reference, instead of its file)."""
+    plant, reference, core, controller = build_cores(scenario, gains, profile)
     params = scenario.node_parameters()
     faults = FaultInjector(Faults(**_prefixed(params["etv_plant"], "fault.")))
     plate = gains.reduced_params()
