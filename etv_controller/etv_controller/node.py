@@ -39,8 +39,18 @@ from etv_ros.qos import topic_qos
 
 SPECS = {
     "strategy": Spec(f"control law: {' | '.join(STRATEGIES)}", read_only=True),
-    "ki": Spec("integral gain [V/(rad s)]", 0.0, 1e6),
-    "integral_zone": Spec("|y_d - x_hat_1| below which the integrator runs [rad]", 0.0, 3.2),
+    "ki": Spec("integral gain of the T-S law [V/(rad s)]", 0.0, 1e6),
+    "integral_zone": Spec(
+        "|y_d - x_hat_1| below which the T-S law's integrator runs [rad]", 0.0, 3.2
+    ),
+    "friction_band": Spec(
+        "T-S law: |y_d - x_hat_1| over which friction compensation at rest ramps in [rad], 0 = off",
+        0.0,
+        1.0,
+    ),
+    "reference_feedforward": Spec(
+        "T-S law: feed the reference's velocity and acceleration forward (2-DOF)"
+    ),
     "v_supply": Spec("command saturation [V]", 0.1, 100.0),
     "fallback_ticks": Spec("consecutive rejected ticks before the safe 0 V command", 1, 1000000),
 }

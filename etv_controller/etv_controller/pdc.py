@@ -2,15 +2,19 @@
 
 Strategies:
 
-* ``tracking`` (default): ``u = sat( -sum h_i K_i (x_hat - x_ref) + u_ff + z )``
-  with ``x_ref = (y_d, 0)``; ``u_ff`` cancels the model's spring and the rule
-  offsets at the reference state, ``u_ff = -(a21 (y_d - x10) + sum h_i f_i,2) / b``
-  with the weights taken at ``x_ref``: the preload is cancelled, the friction
-  offsets of ``x2 > 0`` and ``x2 < 0`` average out (a crisp ``sgn`` of the
-  *estimated* velocity chatters by ``mu/b = 1.1 V`` at rest), so friction is
-  left to the feedback and the integrator;
-  ``z`` is integral action on ``y_d - x_hat_1`` with conditional integration
-  (only inside ``integral_zone`` and while unsaturated: anti-windup).
+* ``tracking`` (default), a 2-DOF law:
+  ``u = sat( -sum h_i K_i (x_hat - x_ref) + u_ff + u_fc + z )`` with
+  ``x_ref = (y_d, r')``; ``r'``, ``r''`` are the reference's derivatives
+  (:mod:`etv_controller.reference_ff`; 0 on steps). ``u_ff`` inverts the model along
+  the reference, ``u_ff = (r'' - av r' - a21 (y_d - x10) - sum h_i f_i,2) / b``, with
+  the weights at ``(x_hat_1, r')``: the preload where the plate is, the friction in
+  the reference's direction of motion (the noisy velocity estimate is not used: its
+  sign chatters by ``mu/b = 1.1 V`` at rest). At rest (``r' = 0``) ``u_fc`` pushes
+  through stiction towards the reference, ``(mu/b) sat(e / friction_band)``.
+  ``z`` is integral action on ``e = y_d - x_hat_1`` with conditional integration
+  (only inside ``integral_zone``, while unsaturated, and, for a reference at rest,
+  only once the plate has stopped: no windup on the approach); reset on every
+  reference edge and outside the zone.
   See ``docs/CONTROL.md`` for the derivation from (12), (20) and (21).
 * ``paper``: the paper's law (20), ``u = -sum h_i (K_i x_hat + y_d)``, kept so
   users can see that it does not make the angle follow ``y_d``.
@@ -19,6 +23,7 @@ Strategies:
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,6 +32,11 @@ from etv_controller.reference_ff import ReferenceDerivatives
 from etv_core.errors import ParameterError
 
 PDC_STRATEGIES = ("tracking", "paper")
+REST_WINDOW = 5
+"""[ticks] the window over which the tracking law judges the plate at rest (integrator)."""
+EDGE_HOLDOFF = 10
+"""[ticks] after a reference edge the integrator waits this long before it may judge the
+plate at rest (the plate needs 2-3 ticks to break away: current rise L/R = 1 ms)."""
 
 
 STRATEGIES = PDC_STRATEGIES + ("switched-uio", "pid")
@@ -39,7 +49,8 @@ class ControllerConfig:
 
     strategy: str = "tracking"
     ki: float = 10000.0  # integral gain [V/(rad s)]
-    integral_zone: float = 0.005  # |y_d - x_hat_1| below which the integrator runs [rad]
+    integral_zone: float = 0.05  # |y_d - x_hat_1| below which the integrator runs [rad]
+    rest_speed: float = 0.5  # T-S law: integrate only while |x_hat_1 rate over 5 ticks| < this
     friction_band: float = 5e-4  # |e| over which friction compensation ramps in [rad], 0 = off
     reference_feedforward: bool = True  # feed the reference's velocity and acceleration forward
     v_supply: float = 12.0  # saturation [V]
@@ -62,7 +73,7 @@ class ControllerConfig:
             raise ParameterError(
                 f"reference_feedforward must be true or false, got {self.reference_feedforward!r}"
             )
-        for name in ("ki", "integral_zone", "friction_band", "v_supply"):
+        for name in ("ki", "integral_zone", "friction_band", "rest_speed", "v_supply"):
             v = getattr(self, name)
             if (
                 isinstance(v, bool)
@@ -112,6 +123,8 @@ class PDCController:
         self._f2 = np.asarray(gains.offsets, dtype=float)[:, 1]  # (r,)
         vs = config.v_supply
         self._ref = ReferenceDerivatives(abs(self._b) * vs, abs(self._b * vs / self._av))
+        self._angles: deque = deque(maxlen=REST_WINDOW + 1)
+        self._since_edge = EDGE_HOLDOFF
         self.z = 0.0
         self.u = 0.0
         self.rejected = 0
@@ -123,6 +136,15 @@ class PDCController:
         self.z = 0.0
         self.u = 0.0
         self._ref.reset()
+        self._angles.clear()
+
+    def _at_rest(self, x1: float, dt: float) -> bool:
+        """The angle moved less than ``rest_speed`` over the last REST_WINDOW ticks (the
+        measured angle's rate: the velocity estimate is biased under model mismatch)."""
+        self._angles.append(x1)
+        if len(self._angles) <= REST_WINDOW or dt <= 0.0:
+            return False
+        return abs(self._angles[-1] - self._angles[0]) < self.config.rest_speed * REST_WINDOW * dt
 
     def update(self, dt: float, x_hat, y_d: float) -> float:
         """The voltage command for this tick; holds on ``dt == 0`` only the integrator.
@@ -145,11 +167,13 @@ class PDCController:
         v, a = self._ref.update(dt, y_d)
         if self._ref.edge:  # a new set point: what the integrator held belonged to the last
             self.z = 0.0
+            self._since_edge = 0
+        self._since_edge += 1
         if not self.config.reference_feedforward:
             v, a = 0.0, 0.0
         h = self._weights(x1, x2)
         u_fb = -float(h @ (self._K @ np.array([x1 - y_d, x2 - v])))
-        h_ref = self._weights(y_d, v)
+        h_ref = self._weights(x1, v)  # preload where the plate is, friction along r'
         u_ff = (
             a - self._av * v - self._a21 * (y_d - self._x10) - float(h_ref @ self._f2)
         ) / self._b
@@ -157,6 +181,8 @@ class PDCController:
         if v == 0.0 and band > 0.0:  # at rest the friction offsets cancel: push through stiction
             u_ff += self._mu / self._b * min(max((y_d - x1) / band, -1.0), 1.0)
         u = u_fb + u_ff + self.z
-        self.z = conditional_integral(self.z, y_d - x1, u, dt, self.config)
+        rest = self._at_rest(x1, dt) and self._since_edge > EDGE_HOLDOFF
+        if rest or v != 0.0 or abs(y_d - x1) >= self.config.integral_zone:  # not on approach
+            self.z = conditional_integral(self.z, y_d - x1, u, dt, self.config)
         self.u = min(max(u, -vs), vs)
         return self.u

@@ -38,7 +38,7 @@ class ReferenceDerivatives:
         v = (y_d - self._r) / dt
         a = (v - self._v) / dt
         jumped = abs(v) > self.max_velocity or abs(a) > self.max_acceleration
-        self.edge = jumped and abs(v) > abs(self._v)  # the jump's first tick, not its end
+        self.edge = jumped and v != 0.0  # the jump itself, not the tick after (v = 0)
         self._r, self._v = y_d, v
         if jumped or not math.isfinite(a):
             return 0.0, 0.0

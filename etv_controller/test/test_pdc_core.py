@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from etv_controller.pdc import ControllerConfig, PDCController
+from etv_controller.pdc import EDGE_HOLDOFF, ControllerConfig, PDCController
 from etv_core.errors import ParameterError
 from etv_core.parameters import PhysicalParams
 from etv_design.synthesis import loop_gains
@@ -44,7 +44,16 @@ def test_saturation_and_anti_windup(gains):
     assert ctrl.z == 0.0  # outside the zone: no integration
     for _ in range(100):
         ctrl.update(1e-3, (0.59, 0.0), 0.6)  # small constant error inside the zone
-    assert ctrl.z == pytest.approx(5000.0 * 0.01 * 1e-3 * 100, rel=1e-6)
+    # the jump to 0.6 is an edge: the integrator waits EDGE_HOLDOFF ticks, then integrates
+    assert ctrl.z == pytest.approx(5000.0 * 0.01 * 1e-3 * (100 - EDGE_HOLDOFF), rel=1e-6)
+
+
+def test_no_integration_while_the_plate_approaches(gains):
+    ctrl = PDCController(gains, ControllerConfig(ki=5000.0, integral_zone=0.05))
+    ctrl.update(1e-3, (0.55, 0.0), 0.55)
+    for k in range(40):  # the plate moving at 1 rad/s towards a reference 0.04 rad away
+        ctrl.update(1e-3, (0.55 + 1e-3 * k, 1.0), 0.59)
+    assert ctrl.z == 0.0
 
 
 @pytest.mark.parametrize("e", [2e-3, -2e-3, 2e-4])

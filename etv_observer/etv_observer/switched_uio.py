@@ -21,12 +21,19 @@ class SwitchedUIO:
     Each mode's ``z' = F_q z + G u + K_q (y - theta0)`` is discretised exactly (``u`` and
     ``y`` held over the period); the mode is that of the angle measured at the start of the
     period. ``z`` is common to both modes (``H`` is), so switching keeps it.
+
+    The mode models fit the spring and preload by one linear gain per side and drop the
+    friction; what they leave out (``(a21 - a21_q) (y - theta0) - lam sgn(y - theta0)
+    - mu sgn(x_hat_2)``, up to 0.66 N m near limp-home) is fed in as a known input,
+    in volts through ``b``. Without it the velocity estimate is biased by up to 6 rad/s
+    (0.2 rad/s true) and the residual monitor takes that for a stuck sensor (issue 10).
     """
 
     def __init__(self, design: SwitchedDesign):
         self.design = design
         self._m = design.model
         self._H = design.uio.H[:, 0]
+        self._p = design.model.params
         self._disc: dict[float, tuple] = {}
         self.z = None
         self.x_hat = np.zeros(2)
@@ -48,6 +55,13 @@ class SwitchedUIO:
                 gy.append(ex[:2, 3])
             m = self._disc[dt] = (phi, gu, gy)
         return m
+
+    def _unmodelled(self, q: int) -> float:
+        """The spring, preload and friction the mode model leaves out, as volts."""
+        p, dev, w = self._p, self._y_prev - self._m.theta0, float(self.x_hat[1])
+        sd = (dev > 0) - (dev < 0)
+        sw = (w > 0) - (w < 0)
+        return ((p.a21 - self._m.a21[q]) * dev - p.lam * sd - p.mu * sw) / self._m.b
 
     def reset(self, y: float, velocity: float = 0.0) -> np.ndarray:
         """Start from ``x_hat = (y, velocity)``."""
@@ -71,7 +85,8 @@ class SwitchedUIO:
             return self.x_hat
         phi, gu, gy = self._matrices(dt)
         q = self.mode = self._m.mode(self._y_prev)
-        self.z = phi[q] @ self.z + gu[q] * u_prev + gy[q] * (self._y_prev - self._m.theta0)
+        u_eff = u_prev + self._unmodelled(q)
+        self.z = phi[q] @ self.z + gu[q] * u_eff + gy[q] * (self._y_prev - self._m.theta0)
         x = self.z + self._H * (float(y) - self._m.theta0)
         self.x_hat = np.array([x[0] + self._m.theta0, x[1]])
         self._y_prev = float(y)

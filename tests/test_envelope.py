@@ -1,0 +1,44 @@
+"""The envelope case library (etv_bringup.envelope): every strategy stays finite and
+fault-free on every benchmark case; the T-S loop tracks a fast sine and small steps."""
+
+from __future__ import annotations
+
+import pytest
+
+from etv_bringup import envelope
+from etv_design.synthesis import loop_gains
+
+CASES = envelope.cases()
+
+
+@pytest.fixture(scope="module")
+def gains():
+    return loop_gains("dv-e5")
+
+
+def test_library_covers_the_envelope():
+    groups = {c.group for c in CASES}
+    assert groups == {"step", "limp-home", "staircase", "sine", "ramp", "pedal", "knock", "pwm"}
+    assert len({c.name for c in CASES}) == len(CASES)
+    for c in CASES:
+        assert 0.0 <= c.profile.angles.min() and c.profile.angles.max() <= 1.6
+        assert c.duration == pytest.approx(c.profile.times[-1])
+
+
+@pytest.mark.parametrize("controller", envelope.CONTROLLERS)
+def test_no_strategy_emits_a_non_finite_value_or_faults_on_any_case(gains, controller):
+    bad = []
+    for case in CASES:
+        r = envelope.run_case(case, controller, gains, floors=False)
+        if not r["finite"] or r["fault_time"] is not None:
+            bad.append((case.name, r["finite"], r["fault_time"]))
+    assert not bad
+
+
+def test_ts_loop_tracks_a_5_hz_sine_and_settles_small_steps(gains):
+    by_name = {c.name: c for c in CASES}
+    sine = envelope.run_case(by_name["sine 5 Hz"], "ts-pdc", gains, floors=False)
+    assert sine["tracking_rms"] < 15e-3  # was 63 mrad without reference feed-forward
+    step = envelope.run_case(by_name["step 0.01 mid"], "ts-pdc", gains)
+    for e in step["edges"]:
+        assert e["settling_time"] is not None and e["settling_time"] <= e["floor"] + 0.02
