@@ -227,6 +227,36 @@ def test_etv_run_bad_arguments(tmp_path, capsys):
     _assert_one_error(rc, capsys.readouterr().err, "exists and is not empty")
 
 
+REFERENCE_CSVS = [
+    ("range", "time,angle\n0,0.1\n0.5,2.0\n", "outside the stops [-0.05, 1.65] rad"),
+    ("order", "0,0.1\n0.5,0.2\n0.4,0.3\n", "line 3: time 0.4 does not increase"),
+    ("absurd", "0,0.1\n0.5,0.1\n0.500001,0.5\n1,0.5\n", "exceeds 1e+06 rad/s^2"),
+    ("text", "0,0.1\n0.5,abc\n", "non-numeric value"),
+]
+
+
+@pytest.mark.parametrize("name,text,message", REFERENCE_CSVS, ids=[c[0] for c in REFERENCE_CSVS])
+def test_etv_run_reference_csv_errors_are_one_line(tmp_path, capsys, name, text, message):
+    from etv_bringup.run import main
+
+    path = tmp_path / f"{name}.csv"
+    path.write_text(text)
+    rc = main(["--reference", str(path), "--out", str(tmp_path / "bag"), "--quiet"])
+    _assert_one_error(rc, capsys.readouterr().err, message)
+    assert not (tmp_path / "bag").exists()
+
+
+def test_etv_run_reference_csv_sets_the_profile_and_duration(tmp_path):
+    from etv_bringup.scenario import load_scenario
+
+    path = tmp_path / "pedal.csv"
+    path.write_text("time,angle\n0,0.1\n0.4,0.9\n1.5,0.3\n")
+    s = load_scenario("paper").with_reference_file(path)
+    assert s.duration == 1.5 and s.sections["reference"]["csv_path"] == str(path.resolve())
+    assert s.sections["reference"]["kind"] == "csv"
+    assert load_scenario("paper").with_reference_file(path, duration=0.7).duration == 0.7
+
+
 # --- etv-design: params files ---------------------------------------------------------------
 
 DESIGN_FILES = [
