@@ -172,7 +172,7 @@ def table(results: list[dict]) -> list[str]:
         )
         rec = _ms(r["recovery"]["recovery_time"]) if r["recovery"] else "-"
         bad = misses(r) if r["controller"] == "ts-pdc" else health(r)
-        verdict = "met" if not bad else "; ".join(bad)
+        verdict = "; ".join(bad) or ("met" if r["controller"] == "ts-pdc" else "finite, no fault")
         lines.append(
             f"| {r['case']} | {r['controller']} | {_cell_edges(r)} | "
             f"{'-' if os_ is None else f'{os_:.2f}'} | {ss} | {r['tracking_rms'] * 1e3:.2f} | "
