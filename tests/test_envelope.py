@@ -42,3 +42,33 @@ def test_ts_loop_tracks_a_5_hz_sine_and_settles_small_steps(gains):
     step = envelope.run_case(by_name["step 0.01 mid"], "ts-pdc", gains)
     for e in step["edges"]:
         assert e["settling_time"] is not None and e["settling_time"] <= e["floor"] + 0.02
+
+
+def test_a_case_through_etv_run_lockstep_equals_the_pure_cores(tmp_path):
+    """The benchmark's pure-core figures are what `etv-run --mode lockstep --reference`
+    records: one step case, its profile written as a CSV, bit for bit."""
+    import dataclasses
+
+    import numpy as np
+    from conftest import next_domain_id
+
+    from etv_bag.bag_reader import read_bag
+    from etv_bringup.run import run
+    from etv_bringup.simulate import simulate
+    from etv_core import contract
+    from etv_core.gains_format import load_gains
+
+    case = next(c for c in CASES if c.name == "limp-home 0.1 -> 0.05")
+    path = tmp_path / "profile.csv"
+    path.write_text(
+        "".join(
+            f"{float(t)!r},{float(a)!r}\n" for t, a in zip(case.profile.times, case.profile.angles)
+        )
+    )
+    scenario = envelope.scenario(case, "ts-pdc").with_reference_file(path)
+    scenario = dataclasses.replace(scenario, duration=0.5)
+    result = run(scenario, out=tmp_path / "bag", domain_id=next_domain_id(), progress=False)
+    bag = read_bag(result.bag)
+    cores = simulate(scenario, load_gains(result.bag / "gains.yaml"))
+    for topic in (contract.VOLTAGE, contract.TRUTH_ANGLE, contract.REFERENCE):
+        np.testing.assert_array_equal(bag.topics[topic].values, cores[topic])
