@@ -774,10 +774,12 @@ def discussion(ms: dict[str, Measured], floors: dict, facts: dict) -> list[str]:
         out.append(
             f"* **The price of the T-S friction feedforward is voltage ripple at rest**: "
             f"{ts.steady_voltage_std:.2f} V std against {sw.steady_voltage_std:.2f} V "
-            f"(switched) and {ms['pid'].steady_voltage_std:.2f} V (PID). It is about the "
-            f"friction step mu/b = {step_v:.2f} V: with crisp memberships the feedforward takes "
-            f"the sign of the *estimated* velocity, which flips with the sensor noise while the "
-            f"plate is at rest."
+            f"(switched) and {ms['pid'].steady_voltage_std:.2f} V (PID). It is the friction "
+            f"compensation at rest, (mu/b) sat(e / friction band) with mu/b = {step_v:.2f} V "
+            f"over a band about the sensor's resolution: the sensor's noise and quantisation "
+            f"move it while the plate is held, the price of holding the plate within half a "
+            f"milliradian instead of the 4 mrad the feedback alone leaves in the friction band "
+            f"(docs/CONTROL.md)."
         )
     if ts.observer_steady_rms.get("velocity") and sw.observer_steady_rms.get("velocity"):
         a, b = ts.observer_steady_rms["velocity"], sw.observer_steady_rms["velocity"]
