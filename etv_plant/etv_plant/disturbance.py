@@ -1,9 +1,11 @@
 """The step perturbation of the plant (the paper's "0.2 rad at t = 6 s"), as a plant feels it.
 
 Three kinds (``Disturbances.step_kind``), each switched on at ``step_time`` with
-``step_amplitude`` (0 = off):
+``step_amplitude`` (0 = off). The kind must be named whenever the amplitude is not 0:
+its unit depends on it, and a scenario written when the only kind was the
+displacement must not silently become a knock of the same number:
 
-* ``knock`` (default): a torque pulse on the plate, ``step_amplitude`` the angular
+* ``knock``: a torque pulse on the plate, ``step_amplitude`` the angular
   impulse [N m s] (positive opening) delivered at constant torque over
   ``step_width`` seconds. It acts through the equation of motion, so stiction,
   the detent and the stops treat it as any torque: a held plate moves only if the
@@ -28,10 +30,13 @@ from etv_core.errors import ParameterError
 STEP_KINDS = ("knock", "unknown-input", "teleport")
 
 
-def check_step(kind: str, width: float) -> None:
-    """Raise :class:`ParameterError` for an unknown kind or a bad pulse width."""
-    if kind not in STEP_KINDS:
-        raise ParameterError(f"step_kind must be one of {', '.join(STEP_KINDS)}, got {kind!r}")
+def check_step(kind: str, width: float, amplitude: float = 0.0) -> None:
+    """Raise :class:`ParameterError` for an unknown or missing kind or a bad pulse width."""
+    if kind not in STEP_KINDS and (kind or amplitude != 0.0):
+        raise ParameterError(
+            f"step_kind must be one of {', '.join(STEP_KINDS)} (the unit of step_amplitude "
+            f"depends on it; the old displacement is 'teleport'), got {kind!r}"
+        )
     if not (isinstance(width, (int, float)) and math.isfinite(width) and width > 0.0):
         raise ParameterError(f"step_width must be a finite number > 0, got {width!r}")
 
@@ -40,7 +45,7 @@ class StepPerturbation:
     """What the step perturbation adds over one control period ``[t, t + dt)``."""
 
     def __init__(self, kind: str, time: float, amplitude: float, width: float):
-        check_step(kind, width)
+        check_step(kind, width, amplitude)
         self.kind, self.time, self.amplitude, self.width = kind, time, amplitude, width
         self._teleported = kind != "teleport" or amplitude == 0.0
 

@@ -60,7 +60,10 @@ DISTURBANCE_SPECS = {
         1e6,
         True,
     ),
-    "step_kind": Spec("step perturbation kind: knock, unknown-input or teleport", read_only=True),
+    "step_kind": Spec(
+        "step perturbation kind: knock, unknown-input or teleport (required with an amplitude)",
+        read_only=True,
+    ),
     "step_width": Spec("duration of the knock's torque pulse [s]", 1e-6, 10.0, True),
     "load_torque": Spec("airflow torque on the plate, positive opening [N m]", -100.0, 100.0, True),
     "load_time": Spec("time the load torque starts [s]", 0.0, 1e6, True),

@@ -69,13 +69,13 @@ class Disturbances:
     seed: int = 0
     step_time: float = 6.0
     step_amplitude: float = 0.0
-    step_kind: str = "knock"
+    step_kind: str = ""  # required with a non-zero step_amplitude
     step_width: float = 1e-3
     load_torque: float = 0.0
     load_time: float = 0.0
 
     def __post_init__(self):
-        check_step(self.step_kind, self.step_width)
+        check_step(self.step_kind, self.step_width, self.step_amplitude)
         for name in ("d_std", "step_time", "step_amplitude", "load_torque", "load_time"):
             if not math.isfinite(getattr(self, name)):
                 raise ParameterError(f"{name} must be finite, got {getattr(self, name)!r}")

@@ -147,17 +147,26 @@ def test_unknown_input_moves_a_free_plate_along_D1():
 def test_knock_is_a_torque_pulse_that_stiction_can_hold():
     width, impulse = 1e-3, -0.05
     held = ThrottlePlant(
-        P, Disturbances(step_time=0.01, step_amplitude=-0.1 * P.Fs * width), theta_init=0.8
+        P,
+        Disturbances(step_kind="knock", step_time=0.01, step_amplitude=-0.1 * P.Fs * width),
+        theta_init=0.8,
     )
     hold = P.R / P.Kt * (P.m1 * 0.7 + P.D)
     held.current = hold / P.R
     assert np.all(run(held, [hold] * 20) == 0.8)  # 10 % of Fs: no motion
-    plant = ThrottlePlant(P, Disturbances(step_time=0.01, step_amplitude=impulse), theta_init=0.8)
+    plant = ThrottlePlant(
+        P, Disturbances(step_kind="knock", step_time=0.01, step_amplitude=impulse), theta_init=0.8
+    )
     plant.current = hold / P.R
     angles = run(plant, [hold] * 12)
     assert angles[9] == 0.8 and angles[10] < 0.8  # continuous: no jump of the angle
     kick = impulse / P.J  # -23.8 rad/s, less what friction and back-EMF take
     assert angles[10] > 0.8 + kick * 1e-3 and kick < plant.omega < 0.7 * kick
+
+
+def test_a_step_without_its_kind_is_rejected():
+    with pytest.raises(ParameterError, match="step_kind must be one of .* 'teleport'"):
+        Disturbances(step_amplitude=-0.2)  # rad in old files: not silently a knock
 
 
 def test_teleport_displaces_the_plate_once():
