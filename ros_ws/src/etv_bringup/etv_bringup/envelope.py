@@ -10,12 +10,19 @@ API (pure cores, no ROS; ``benchmarks/bench_envelope.py`` and robustness sweeps 
   ``knock`` (torque pulse and unknown-input step during holds), ``pwm`` (the paper's).
 * :func:`scenario` -> the :class:`etv_bringup.scenario.Scenario` of a case
   (paper-scenario noise: d(t), sensor noise and resolution), optionally with plant
-  parameter ``changes`` the gains were not designed for.
+  parameter ``changes`` the gains were not designed for and controller ``tuning``
+  (controller node parameters).
 * :func:`run_case` -> figures of one case and controller: per edge the settling
   time, its floor (:func:`etv_plant.min_time.min_move_time`) and ratio, the overshoot;
   the steady-state error over the holds; tracking RMS; max ``|u|``; recovery after a
   perturbation; whether every command and estimate stayed finite and whether the
   sensor-fault monitor latched. Bands and windows: :mod:`etv_bringup.metrics`.
+
+Example (a robustness sweep)::
+
+    for case in cases():
+        r = run_case(case, "ts-pdc", changes={"Kt": 0.3, "Kv": 0.3}, floors=False)
+        print(case.name, r["tracking_rms"], [e["settling_time"] for e in r["edges"]])
 """
 
 from __future__ import annotations
