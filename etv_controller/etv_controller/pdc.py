@@ -14,7 +14,9 @@ Strategies:
   ``z`` is integral action on ``e = y_d - x_hat_1`` with conditional integration
   (only inside ``integral_zone``, while unsaturated, and, for a reference at rest,
   only once the plate has stopped: no windup on the approach); reset on every
-  reference edge and outside the zone.
+  reference edge and outside the zone. While the angle rests (same test) under a
+  reference at rest, the velocity feedback and premise use the angle's rate over the
+  window instead of the estimate, which drifts at rest when the plant is off design.
   See ``docs/CONTROL.md`` for the derivation from (12), (20) and (21).
 * ``paper``: the paper's law (20), ``u = -sum h_i (K_i x_hat + y_d)``, kept so
   users can see that it does not make the angle follow ``y_d``.
@@ -171,6 +173,9 @@ class PDCController:
         self._since_edge += 1
         if not self.config.reference_feedforward:
             v, a = 0.0, 0.0
+        resting = self._at_rest(x1, dt)
+        if resting and v == 0.0:  # the angle's own rate: the NUIO's drifts at rest off design
+            x2 = (self._angles[-1] - self._angles[0]) / (REST_WINDOW * dt)
         h = self._weights(x1, x2)
         u_fb = -float(h @ (self._K @ np.array([x1 - y_d, x2 - v])))
         h_ref = self._weights(x1, v)  # preload where the plate is, friction along r'
@@ -181,7 +186,7 @@ class PDCController:
         if v == 0.0 and band > 0.0:  # at rest the friction offsets cancel: push through stiction
             u_ff += self._mu / self._b * min(max((y_d - x1) / band, -1.0), 1.0)
         u = u_fb + u_ff + self.z
-        rest = self._at_rest(x1, dt) and self._since_edge > EDGE_HOLDOFF
+        rest = resting and self._since_edge > EDGE_HOLDOFF
         if rest or v != 0.0 or abs(y_d - x1) >= self.config.integral_zone:  # not on approach
             self.z = conditional_integral(self.z, y_d - x1, u, dt, self.config)
         self.u = min(max(u, -vs), vs)

@@ -104,3 +104,19 @@ def test_bad_input_and_config(gains):
         ControllerConfig(strategy="bang")
     with pytest.raises(ParameterError, match="ki"):
         ControllerConfig(ki=-1.0)
+
+
+def test_a_resting_plate_is_not_braked_by_a_drifting_velocity_estimate(gains):
+    """Off design the NUIO's velocity drifts while the plate rests; once the angle has not
+    moved for the rest window, the law uses the angle's rate (0) instead of the estimate."""
+    biased = PDCController(gains, ControllerConfig(ki=0.0))
+    clean = PDCController(gains, ControllerConfig(ki=0.0))
+    for _ in range(8):
+        ub = biased.update(1e-3, (0.795, 3.0), 0.8)
+        uc = clean.update(1e-3, (0.795, 0.0), 0.8)
+    assert ub == pytest.approx(uc, abs=1e-12)
+    moving = PDCController(gains, ControllerConfig(ki=0.0))
+    for k in range(8):  # the angle moves at 3 rad/s: the estimate is used
+        um = moving.update(1e-3, (0.77 + 3e-3 * k, 3.0), 0.8)
+    k2 = float(moving._weights(0.791, 3.0) @ moving._K[:, 1])
+    assert um < clean.update(1e-3, (0.791, 0.0), 0.8) - 0.5 * k2 * 3.0
