@@ -77,11 +77,7 @@ def run_case(scenario, body: PhysicalParams, gains) -> dict:
     if scenario.name == "sine":
         err = sig[contract.REFERENCE] - sig[contract.TRUTH_ANGLE]
         return {"sine_rms_mrad": 1e3 * float(np.sqrt(np.mean(err[int(0.5 / dt) :] ** 2)))}
-    p = scenario.sections["plant"]
-    knock = None
-    if p.get("disturbance.step_amplitude", 0.0):
-        knock = (p["disturbance.step_time"], p["disturbance.step_amplitude"])
-    fig = loop_figures(sig, body, dt, knock)
+    fig = loop_figures(sig, body, dt, sc.perturbation_time)
     out = {
         "ratio": math.inf if fig["unsettled"] else fig["max_ratio"],
         "overshoot_pct": fig["max_overshoot_pct"],

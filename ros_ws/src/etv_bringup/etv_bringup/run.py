@@ -130,8 +130,8 @@ def bag_custom_data(scenario: Scenario, mode: str) -> dict:
 
     direction = plant.get("disturbance.d_direction", Disturbances().d_direction)
     data["d_direction"] = ",".join(str(float(v)) for v in direction)  # D of d(t), for plots
-    if plant.get("disturbance.step_amplitude", 0.0):
-        data["perturbation_time"] = str(float(plant.get("disturbance.step_time", 6.0)))
+    if scenario.perturbation_time is not None:
+        data["perturbation_time"] = str(scenario.perturbation_time)
     return data
 
 
@@ -729,7 +729,8 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="scenarios (name, or a path to a scenario YAML file):\n"
         + describe_scenarios()
         + "\n\nexample: etv-run --scenario paper --mode lockstep --duration 10 --seed 1 "
-        "--out bags/paper",
+        "--out bags/paper\n"
+        "         etv-run --reference pedal.csv --controller pid   # a recorded pedal trace",
     )
     parser.add_argument("--scenario", default="paper", help="scenario name or file (default paper)")
     parser.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
@@ -739,6 +740,14 @@ def build_parser() -> argparse.ArgumentParser:
         default="one",
         help="all nodes in this process; two: plant, reference and recorder here, observer "
         "and controller in a second process; or each node its own process",
+    )
+    parser.add_argument(
+        "--reference",
+        type=Path,
+        metavar="FILE.csv",
+        help="follow this time,angle CSV (seconds, rad; linear interpolation; a header line "
+        "is optional) instead of the scenario's reference; the run lasts until its last time "
+        "unless --duration is given. Angles must lie within the plant's stops",
     )
     parser.add_argument("--duration", type=float, help="override the scenario's duration [s]")
     parser.add_argument("--seed", type=int, help="override the scenario's seed")
@@ -848,6 +857,8 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, _interrupt)  # stop like Ctrl-C: close the bag
     try:
         scenario = load_scenario(opts.scenario).with_overrides(opts.duration, opts.seed)
+        if opts.reference is not None:
+            scenario = scenario.with_reference_file(opts.reference, opts.duration)
         if opts.controller is not None:
             scenario = with_controller(scenario, opts.controller)
         print(

@@ -32,10 +32,6 @@ FLOOR_DT = 1e-4
 default 1e-5 costs 1-2 s per edge, more than the run; 1e-4 gives floors at most 0.2 ms
 longer (measured on dv-e5 at 12 V and at 9 V with J + 20 %), below the 1 ms the settling
 time is resolved to."""
-BAND_ABS = 1e-3
-"""[rad] settling band floor: an edge settles into 2 % of its step or 1 mrad, whichever
-is larger (issue 10's envelope definition; 2 % of a 0.02 rad step is 0.4 mrad, the
-sensor's resolution)."""
 STABLE_BAND = (0.1, 0.02)
 """A stable case ends (last 10 % of the run) within max(10 % of the reference's range,
 0.02 rad) of its reference: not diverged, not at a stop, not in limp-home."""
@@ -57,9 +53,6 @@ def gains_for(scenario):
 
 def case_figures(signals: dict, physical: PhysicalParams, scenario, floors: dict) -> dict:
     """The campaign's figures of one run (:data:`~etv_bringup.sweep_spec.FIGURES`)."""
-    plant = scenario.sections.get("plant", {})
-    amplitude = plant.get("disturbance.step_amplitude", 0.0)
-    knock = (plant.get("disturbance.step_time", 6.0), amplitude) if amplitude else None
     ref = np.asarray(signals[contract.REFERENCE])
     theta = np.asarray(signals[contract.TRUTH_ANGLE])
     finite = all(np.all(np.isfinite(signals[t])) for t in PLANT_SIGNALS)
@@ -70,7 +63,7 @@ def case_figures(signals: dict, physical: PhysicalParams, scenario, floors: dict
         if key not in floors:
             floors[key] = min_move_time(physical, *key, dt=FLOOR_DT)
     fig = loop_figures(
-        signals, physical, 1.0 / scenario.rate_hz, knock, floors=floors, band_abs=BAND_ABS
+        signals, physical, 1.0 / scenario.rate_hz, scenario.perturbation_time, floors=floors
     )
     edges = fig["edges"]
     large = [e["ratio"] for e in edges if abs(e["after"] - e["before"]) >= LARGE_EDGE]

@@ -73,10 +73,15 @@ CASES: dict[str, tuple] = {
         {"tracking_rms": 5e-3},
     ),
     "knock": (
-        "hold 0.8 rad, 0.2 rad knock at 0.5 s (recovery into 2 % of the knock)",
+        "hold 0.8 rad, a -0.05 N m s knock (torque pulse) at 0.5 s (recovery into the 4 mrad band)",
         1.2,
         {"kind": "step", "offset": 0.8, "amplitude": 0.0},
-        {"disturbance.step_time": 0.5, "disturbance.step_amplitude": -0.2, "theta_init": 0.8},
+        {
+            "disturbance.step_time": 0.5,
+            "disturbance.step_kind": "knock",
+            "disturbance.step_amplitude": -0.05,
+            "theta_init": 0.8,
+        },
         {"recovery_time": 0.1},
     ),
 }
