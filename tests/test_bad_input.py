@@ -124,8 +124,11 @@ def _bad_at(k: int, start: int = 10, every: int = 10):
 TICKS = 101  # diagnostics are published every 100 ticks: tick 100 reports the counters
 
 
+NO_STAGE = [Parameter("power_stage_input", value=False)]  # a driver with a voltage only
+
+
 def test_plant_voltage(ros_context):
-    plant = PlantNode(context=ros_context, lockstep=True)
+    plant = PlantNode(context=ros_context, lockstep=True, parameter_overrides=NO_STAGE)
     driver, ex = _setup(
         ros_context,
         plant,
@@ -155,7 +158,7 @@ def test_observer_inputs(ros_context, gains_file, topic):
     obs = ObserverNode(
         context=ros_context,
         lockstep=True,
-        parameter_overrides=[Parameter("gains_file", value=str(gains_file))],
+        parameter_overrides=[Parameter("gains_file", value=str(gains_file))] + NO_STAGE,
     )
     driver, ex = _setup(
         ros_context,
@@ -313,7 +316,7 @@ def plant_applied_latest(ex, driver, plant, value):
 
 
 def test_lockstep_burst_is_counted_and_consumed_by_index(ros_context):
-    plant = PlantNode(context=ros_context, lockstep=True)
+    plant = PlantNode(context=ros_context, lockstep=True, parameter_overrides=NO_STAGE)
     driver, ex = _setup(ros_context, plant, [contract.VOLTAGE], [contract.TRUTH_VOLTAGE_APPLIED])
     driver.publish_clock(0)
     assert spin_until(ex, lambda: len(driver.seen[contract.TRUTH_VOLTAGE_APPLIED]) == 1, 10)

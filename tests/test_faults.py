@@ -208,6 +208,9 @@ def test_fault_scenarios_on_the_cores(gains, name, duration, detect_window):
     fallback = _first((t > detected) & (sig[contract.VOLTAGE] == 0.0))
     assert fallback is not None and fallback - detected <= 0.012  # 10 ticks, then 0 V
     assert np.all(sig[contract.VOLTAGE][t >= fallback] == 0.0)  # stays safe
+    # the bridge opens one tick after the fallback: the current free-wheels to zero within
+    # a millisecond and stays there (the diodes block the back-EMF)
+    assert np.all(sig[contract.TRUTH_CURRENT][t >= fallback + 0.003] == 0.0)
     assert sig[contract.TRUTH_ANGLE][-1] == pytest.approx(THETA0, abs=2e-3)  # limp-home
     for topic in contract.TRUTH_TOPICS:
         assert np.all(np.isfinite(sig[topic])), topic
@@ -216,7 +219,7 @@ def test_fault_scenarios_on_the_cores(gains, name, duration, detect_window):
         assert np.all(np.isnan(y[(t >= 1.0) & (t < 1.2)]))
         assert np.all(np.isfinite(y[(t < 1.0) | (t >= 1.2)]))
     if name == "faults-actuator-loss":
-        window = (t >= 1.001) & (t < 1.5)
+        window = (t >= 1.001) & (t <= fallback + DT / 2)  # 0 V until the bridge opens
         assert np.all(sig[contract.TRUTH_VOLTAGE_APPLIED][window] == 0.0)
     if name == "faults-sensor-offset":
         assert np.median((y - truth)[(t > 1.0) & (t < 2.4)]) == pytest.approx(0.1, abs=1e-3)
@@ -450,3 +453,40 @@ def test_observer_killed_controller_falls_back_then_observer_reconverges(
         err = _stop(proc)
     assert "Traceback" not in err
     _finish(ex, nodes, watch, tmp_path)
+
+
+def test_observer_follows_the_open_bridge(gains):
+    """A fallback while the plate holds pi/2: the bridge opens and the spring alone returns
+    the plate. The observer, told the bridge is off, raises no sensor fault and control
+    resumes; fed the 0 V command instead (the model of a shorted motor), it latches one."""
+    from etv_bringup.simulate import build_cores
+    from etv_plant.power_stage import state_of
+
+    def run(told: bool):
+        scenario = load_scenario("paper").with_overrides(duration=2.6)
+        plant, reference, core, controller = build_cores(scenario, gains)
+        plate = gains.reduced_params()
+        obs = MonitoredObserver(
+            core, ResidualConfig(), (plate.theta_min, plate.theta_max), 12.0, -plate.a32
+        )
+        safe = SafeController(controller, 10)
+        u, stage, angles = 0.0, contract.POWER_STAGE_DRIVE, []
+        for k in range(2600):
+            dt = DT if k else 0.0
+            plant.power_stage.set(state_of(stage))
+            plant.step(dt, u)
+            s = plant.sample()
+            off = stage == contract.POWER_STAGE_OFF
+            x = obs.update(dt, s.angle_measured, u, bridge_off=off and told)
+            stale = 2000 <= k < 2400  # the estimate lost for 0.4 s: fallback, bridge off
+            u = safe.update(dt, (math.nan, math.nan) if stale else x, s.angle_measured, 1.5)
+            stage = safe.power_stage
+            angles.append(s.theta)
+        return obs, safe, np.array(angles)
+
+    obs, safe, angles = run(told=True)
+    assert safe.fallbacks == 1 and safe.recoveries == 1 and not obs.latched
+    assert angles[2350] == pytest.approx(THETA0, abs=0.02)  # back at limp-home, bridge off
+    assert angles[-1] == pytest.approx(1.5, abs=0.01)  # tracking again
+    obs, _, _ = run(told=False)
+    assert obs.latched

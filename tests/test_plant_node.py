@@ -26,6 +26,7 @@ class Probe(Node):
         super().__init__("probe", context=context)
         qos = topic_qos()
         self.voltage = self.create_publisher(Float64, contract.VOLTAGE, qos)
+        self.stage = self.create_publisher(Float64, contract.POWER_STAGE, qos)
         self.clock = self.create_publisher(Clock, contract.CLOCK_TOPIC, clock_qos())
         self.seen = {t: [] for t in (contract.ANGLE,) + contract.TRUTH_TOPICS}
         for topic in self.seen:
@@ -48,6 +49,7 @@ class Probe(Node):
 
 
 def _setup(ros_context, **kwargs):
+    kwargs.setdefault("parameter_overrides", [Parameter("power_stage_input", value=False)])
     plant = PlantNode(context=ros_context, **kwargs)
     probe = Probe(ros_context)
     ex = SingleThreadedExecutor(context=ros_context)
@@ -86,13 +88,43 @@ def test_lockstep_voltage_moves_plate_and_one_message_per_tick(ros_context):
 
 def test_realtime_watchdog_returns_plate_to_limp_home(ros_context):
     plant, probe, ex = _setup(ros_context, theta_init=1.2, watchdog_timeout=0.05)
-    # No command ever arrives: after 50 ms the watchdog drives 0 V. With the motor
-    # shorted through the bridge, back-EMF braking slows the return to about 0.6 s.
+    # No command ever arrives: after 50 ms the watchdog switches the bridge off; no
+    # current flows and the spring alone returns the plate.
     truth = probe.seen[contract.TRUTH_ANGLE]
     assert spin_until(ex, lambda: len(truth) > 10 and truth[-1] == plant.physical.theta0, 30)
     assert plant.health.counters.get("watchdog_ticks", 0) > 0
     assert probe.seen[contract.TRUTH_ANGLE][-1] == pytest.approx(plant.physical.theta0)
     assert any(s.level == ERROR for m in probe.diag for s in m.status)
+    assert probe.seen[contract.TRUTH_CURRENT][-1] == 0.0  # bridge open
+    plant.destroy_node()
+    probe.destroy_node()
+
+
+def test_lockstep_power_stage_request_opens_the_bridge(ros_context):
+    plant, probe, ex = _setup(ros_context, lockstep=True, parameter_overrides=[])
+    assert spin_until(
+        ex,
+        lambda: (
+            plant.count_publishers(contract.POWER_STAGE) > 0
+            and probe.count_subscribers(contract.CLOCK_TOPIC) > 0
+        ),
+        10,
+    )
+    drive, off = 150, 250  # 12 V drive to the open stop, then an unknown code, then off
+    for k in range(drive + off):
+        probe.publish_tick(k, plant.period)
+        assert spin_until(ex, lambda: len(probe.seen[contract.TRUTH_CURRENT]) == k + 1, 10), k
+        code = contract.POWER_STAGE_DRIVE if k < drive - 1 else contract.POWER_STAGE_OFF
+        probe.stage.publish(Float64(data=7.0 if k == drive - 1 else code))
+        probe.voltage.publish(Float64(data=12.0))
+        assert spin_until(ex, lambda: plant.loop.received[contract.POWER_STAGE] == k + 1, 10)
+    current, angle = probe.seen[contract.TRUTH_CURRENT], probe.seen[contract.TRUTH_ANGLE]
+    assert angle[drive - 1] == plant.physical.theta_max and current[drive - 1] > 7.0
+    assert all(i == 0.0 for i in current[drive:])  # free-wheeled to zero within the tick
+    assert max(probe.seen[contract.TRUTH_VOLTAGE_APPLIED][drive + 1 :]) < 12.0  # back-EMF only
+    assert min(angle[drive:]) <= plant.physical.theta0  # the spring returned it (~0.2 s)
+    assert plant.health.counters["rejected_power_stage_requests"] == 1
+    assert plant.health.counters["power_stage_off_ticks"] == off
     plant.destroy_node()
     probe.destroy_node()
 

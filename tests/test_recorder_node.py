@@ -31,7 +31,8 @@ TOTAL = N * len(contract.TOPIC_TYPES)
 
 
 def _publishers(node) -> dict:
-    pubs = {t: node.create_publisher(Float64, t, topic_qos()) for t in contract.DATA_TOPICS}
+    floats = contract.DATA_TOPICS + contract.SAFETY_TOPICS
+    pubs = {t: node.create_publisher(Float64, t, topic_qos()) for t in floats}
     pubs[contract.DIAGNOSTICS] = node.create_publisher(
         DiagnosticArray, contract.DIAGNOSTICS, topic_qos()
     )
@@ -39,7 +40,7 @@ def _publishers(node) -> dict:
 
 
 def _publish_tick(pubs: dict, k: int) -> None:
-    for i, topic in enumerate(contract.DATA_TOPICS):
+    for i, topic in enumerate(contract.DATA_TOPICS + contract.SAFETY_TOPICS):
         pubs[topic].publish(Float64(data=k + i / 100.0))
     diag = DiagnosticArray(status=[DiagnosticStatus(name="test", message=str(k))])
     pubs[contract.DIAGNOSTICS].publish(diag)

@@ -7,8 +7,9 @@
   :data:`PLAUSIBLE_ANGLE`, a velocity beyond :data:`PLAUSIBLE_VELOCITY`), is
   rejected and counted; the last command is held, as the cores do.
 * After ``fallback_ticks`` consecutive rejected ticks the controller falls back
-  to the safe command, 0 V: the return spring takes the plate to limp-home, the
-  state production ETC systems fall back to. The observer signals a confirmed
+  to the safe state: it requests the power stage off (:attr:`SafeController.power_stage`,
+  published on ``/etv/power_stage``) and commands 0 V; the return spring alone takes
+  the plate to limp-home, as production ETC systems do. The observer signals a confirmed
   sensor fault by publishing NaN estimates, so a fault latched there lands here.
 * The first valid tick after a fallback resets the core (integrator cleared)
   and resumes control (counted in ``recoveries``).
@@ -22,6 +23,7 @@ from __future__ import annotations
 import math
 
 from etv_controller import strategies
+from etv_core import contract
 from etv_core.errors import ParameterError
 
 PLAUSIBLE_ANGLE = 10.0
@@ -29,7 +31,7 @@ PLAUSIBLE_ANGLE = 10.0
 PLAUSIBLE_VELOCITY = 1.0e4
 """[rad/s] no plate velocity estimate is larger (the no-load speed at 12 V is ~31 rad/s)."""
 SAFE_VOLTAGE = 0.0
-"""[V] the safe command: no drive, the spring returns the plate to limp-home."""
+"""[V] the command while the power stage is off."""
 
 
 def _plausible(value: float, limit: float) -> bool:
@@ -57,6 +59,11 @@ class SafeController:
         self.recoveries = 0  # times control resumed after a fallback
         self.fallback_ticks_total = 0
         self._run = 0  # consecutive rejected ticks
+
+    @property
+    def power_stage(self) -> float:
+        """The ``/etv/power_stage`` request of this tick: off in the fallback, else drive."""
+        return contract.POWER_STAGE_OFF if self.fallback else contract.POWER_STAGE_DRIVE
 
     def valid(self, x_hat, y: float, y_d: float) -> bool:
         x1, x2 = float(x_hat[0]), float(x_hat[1])

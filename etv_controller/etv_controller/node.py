@@ -1,8 +1,9 @@
 """``etv-controller``: the T-S fuzzy PDC controller as a ROS 2 node.
 
 Subscribes ``/etv/estimate/angle``, ``/etv/estimate/velocity`` and
-``/etv/reference`` (this tick), publishes ``/etv/voltage`` once per tick,
-saturated at the supply. ``strategy`` is ``tracking`` (default) or ``paper``
+``/etv/reference`` (this tick), publishes ``/etv/power_stage`` (drive, or off in
+the fallback) and ``/etv/voltage`` once per tick, saturated at the supply.
+``strategy`` is ``tracking`` (default) or ``paper``
 (the paper's law (20), to see that it does not track), or a baseline:
 ``switched-uio`` (per-mode state feedback on the switched UIO's estimate; run the
 observer with ``strategy:=switched-uio``) or ``pid`` (which also subscribes
@@ -11,7 +12,8 @@ at start-up for ``params`` (logged); the baselines design for ``params``.
 
 Safety (:mod:`etv_controller.fallback`): a non-finite or absurd input is
 rejected and counted, the last command held; after ``fallback_ticks``
-consecutive rejected ticks the command is 0 V (limp-home) and the node reports
+consecutive rejected ticks the power stage is requested off (the spring returns the
+plate to limp-home), the command is 0 V and the node reports
 ERROR, until valid inputs return. The observer publishes NaN estimates once it
 has confirmed a sensor fault, so that fault lands here. In realtime an estimate
 older than ``input_timeout`` counts as invalid (observer gone); a stale
@@ -80,6 +82,7 @@ class ControllerNode(Node):
         self._estimate_age = 0
         self._started = False  # realtime: a first finite estimate has arrived
         self._pub = self.create_publisher(Float64, contract.VOLTAGE, topic_qos())
+        self._stage_pub = self.create_publisher(Float64, contract.POWER_STAGE, topic_qos())
         self.health = Health(self, "etv_controller")
         extra = (
             [Input(contract.ANGLE)]
@@ -110,9 +113,10 @@ class ControllerNode(Node):
         if not self._started and not loop.lockstep:
             self._started = math.isfinite(x_hat[0]) and math.isfinite(x_hat[1])
         if not self._started and not loop.lockstep:
-            self._pub.publish(Float64(data=0.0))  # no estimate yet: the safe command
+            self._stage_pub.publish(Float64(data=contract.POWER_STAGE_OFF))  # no estimate yet
+            self._pub.publish(Float64(data=0.0))
             if self.health.level == OK:
-                self.health.set(WARN, "waiting for the first estimate; commanding 0 V")
+                self.health.set(WARN, "waiting for the first estimate; power stage off")
             self.health.maybe_publish(tick)
             return
         if not loop.lockstep:
@@ -129,6 +133,7 @@ class ControllerNode(Node):
             inputs.get(contract.ANGLE, 0.0),
             inputs[contract.REFERENCE],
         )
+        self._stage_pub.publish(Float64(data=safe.power_stage))
         self._pub.publish(Float64(data=u))
         c = self.health.counters
         c["rejected_inputs"] = safe.rejected
@@ -140,7 +145,7 @@ class ControllerNode(Node):
                 self.health.set(
                     ERROR,
                     f"fallback at tick {tick}: no valid input for "
-                    f"{safe.fallback_ticks} ticks, commanding 0 V (limp-home)",
+                    f"{safe.fallback_ticks} ticks, power stage off, 0 V (limp-home)",
                 )
                 self.get_logger().error(self.health.message)
                 self.health.publish()

@@ -13,8 +13,11 @@ parameters): the residual of the measured angle against the a-priori
 prediction, debounced by an up/down counter; once confirmed, the fault is
 latched, reported as ERROR on ``/diagnostics`` with the counters, and the
 estimates are published as NaN so the controller falls back to its safe
-command. In realtime a command older than ``command_timeout`` is taken as
-0 V, which is what the plant's watchdog applies. ``strategy`` (read-only) is ``nuio`` (default) or
+command. ``/etv/power_stage`` (lag one tick, as the command) tells it when the
+bridge is off (no current: the model sees the back-EMF as the command) or braking
+(0 V). In realtime a command older than ``command_timeout`` is taken as the
+bridge off, which is what the plant's watchdog does. ``strategy`` (read-only) is
+``nuio`` (default) or
 ``switched-uio``: the switched-system baseline's per-mode UIO, designed at
 start-up for ``params``, on the same topics.
 """
@@ -92,24 +95,34 @@ class ObserverNode(Node):
         self._command_age = 0
         plate = gains.reduced_params()
         self.observer = MonitoredObserver(
-            core, self.residual, (plate.theta_min, plate.theta_max), plate.v_supply
+            core, self.residual, (plate.theta_min, plate.theta_max), plate.v_supply, -plate.a32
         )
         qos = topic_qos()
         self._angle = self.create_publisher(Float64, contract.ESTIMATE_ANGLE, qos)
         self._velocity = self.create_publisher(Float64, contract.ESTIMATE_VELOCITY, qos)
         self.health = Health(self, "etv_observer")
-        self.loop = TickLoop(
-            self,
-            self._step,
-            [Input(contract.ANGLE, lag=0), Input(contract.VOLTAGE, lag=1)],
-            self.period,
-            lockstep,
+        self.declare_parameter(
+            "power_stage_input",
+            True,
+            ParameterDescriptor(
+                description="follow /etv/power_stage (lockstep: wait for it as for the "
+                "command); false: the bridge is taken to drive the command",
+                read_only=True,
+            ),
         )
+        inputs = [Input(contract.ANGLE, lag=0), Input(contract.VOLTAGE, lag=1)]
+        if self.get_parameter("power_stage_input").value:
+            inputs.append(Input(contract.POWER_STAGE, lag=1, default=contract.POWER_STAGE_DRIVE))
+        self.loop = TickLoop(self, self._step, inputs, self.period, lockstep)
         self.health.watch(self.loop)
 
     def _step(self, tick: int, inputs) -> None:
         loop, obs = self.loop, self.observer
         u = inputs[contract.VOLTAGE]
+        stage = inputs.get(contract.POWER_STAGE, contract.POWER_STAGE_DRIVE)
+        if stage == contract.POWER_STAGE_BRAKE:
+            u = 0.0
+        off = stage not in (contract.POWER_STAGE_DRIVE, contract.POWER_STAGE_BRAKE)
         samples = 1
         if not loop.lockstep:
             if loop.received[contract.ANGLE] == 0:  # no angle yet: no estimate (NaN)
@@ -120,11 +133,11 @@ class ObserverNode(Node):
             samples = loop.fresh[contract.ANGLE]
             self._command_age = 0 if loop.fresh[contract.VOLTAGE] else self._command_age + 1
             if self._command_age * self.period > self._command_timeout:
-                u = 0.0  # the plant's watchdog drives 0 V by now
+                off = True  # the plant's watchdog has opened the bridge by now
                 self.health.count("command_timeout_ticks")
         before = obs.rejected
         was_latched = obs.latched
-        x = obs.update(self.period if tick > 0 else 0.0, inputs[contract.ANGLE], u, samples)
+        x = obs.update(self.period if tick > 0 else 0.0, inputs[contract.ANGLE], u, samples, off)
         self._angle.publish(Float64(data=float(x[0])))
         self._velocity.publish(Float64(data=float(x[1])))
         m = obs.monitor
@@ -170,6 +183,7 @@ def main(argv=None) -> int:
             "params",
             "strategy",
             *("residual." + k for k in RESIDUAL_SPECS),
+            "power_stage_input",
             "lockstep",
             "rate_hz",
         ],

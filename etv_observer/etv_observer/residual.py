@@ -150,6 +150,9 @@ class MonitoredObserver:
       clamped to ``+-v_supply``, the most the bridge can apply (counted in ``clamped``).
     * Once the monitor latches, :meth:`update` returns NaN estimates: the
       controller rejects them and falls back to its safe command.
+    * With the power stage off no current flows: the reduced model sees that as the
+      command ``back_emf * x_hat_2`` (``back_emf = -a32``, the motor's Kv), which
+      :meth:`update` feeds the core instead of the (meaningless) command.
     """
 
     def __init__(
@@ -158,8 +161,10 @@ class MonitoredObserver:
         config: ResidualConfig = ResidualConfig(),
         angle_range: tuple[float, float] = (-math.inf, math.inf),
         v_supply: float = math.inf,
+        back_emf: float = 0.0,
     ):
         self.core = core
+        self.back_emf = float(back_emf)
         self.monitor = ResidualMonitor(config, angle_range)
         self.v_supply = float(v_supply)
         self.clamped = 0
@@ -173,8 +178,11 @@ class MonitoredObserver:
     def latched(self) -> bool:
         return self.monitor.latched
 
-    def update(self, dt: float, y: float, u_prev: float, samples: int = 1):
-        """One tick; ``samples`` = plant samples since the last tick (always 1 in lockstep).
+    def update(
+        self, dt: float, y: float, u_prev: float, samples: int = 1, bridge_off: bool = False
+    ):
+        """One tick; ``samples`` = plant samples since the last tick (always 1 in lockstep);
+        ``bridge_off``: the power stage was off over the last period.
 
         In realtime, 0 means the plant has not sampled since the last tick (its process
         was not scheduled): the plant's time stood still, so the estimate is held and the
@@ -191,6 +199,8 @@ class MonitoredObserver:
         if not steady:
             self.irregular += 1
         dt = dt * samples
+        if bridge_off:
+            u_prev = self.back_emf * (self._last[1] if self._last is not None else 0.0)
         if math.isfinite(u_prev) and abs(u_prev) > self.v_supply:
             self.clamped += 1
             u_prev = math.copysign(self.v_supply, u_prev)

@@ -2,9 +2,12 @@
 
 Subscribes ``/etv/voltage``, steps the plant core once per tick and publishes
 ``/etv/angle`` (sensor model applied) and the ``/etv/truth/*`` topics. A
-non-finite command is rejected (the last valid one is held) and counted; no
-command for longer than ``watchdog_timeout`` drives 0 V, so the spring returns
-the plate to limp-home. A command beyond the supply is clamped by the bridge
+non-finite command is rejected (the last valid one is held) and counted. The
+command reaches the motor through the power stage (:mod:`etv_plant.power_stage`):
+``/etv/power_stage`` (the controller's request, lag one tick as the command)
+selects drive, brake or off; no command for longer than ``watchdog_timeout``
+switches the bridge off, so the spring alone returns the plate to limp-home. A
+command beyond the supply is clamped by the bridge
 and counted. Faults (``fault.*``, :mod:`etv_plant.faults`: stuck sensor,
 offset, noise burst, dropout as NaN angles, actuator loss) are injected at
 their times and counted on ``/diagnostics`` (``injected.*``). Physical,
@@ -27,6 +30,7 @@ from etv_core import contract
 from etv_core.parameters import PhysicalParams
 from etv_plant.faults import FaultInjector, Faults
 from etv_plant.plant import Disturbances, Sensor, ThrottlePlant
+from etv_plant.power_stage import DRIVE, OFF, state_of
 from etv_ros.diagnostics import ERROR, OK, WARN, Health
 from etv_ros.loop import Input, TickLoop, declare_loop_params, loop_overrides
 from etv_ros.node_params import DataclassParams, Spec
@@ -125,7 +129,7 @@ class PlantNode(Node):
             "watchdog_timeout",
             float(watchdog_timeout),
             ParameterDescriptor(
-                description="without a voltage command for this long the plant applies 0 V [s]",
+                description="without a voltage command for this long the power stage goes off [s]",
                 floating_point_range=[FloatingPointRange(from_value=0.0, to_value=10.0, step=0.0)],
             ),
         )
@@ -156,13 +160,27 @@ class PlantNode(Node):
             ),
         )
         required = self.get_parameter("wait_for_command").value
-        self.loop = TickLoop(
-            self,
-            self._step,
-            [Input(contract.VOLTAGE, lag=1, required=required)],
-            self.period,
-            lockstep,
+        self.declare_parameter(
+            "power_stage_input",
+            True,
+            ParameterDescriptor(
+                description="follow the controller's /etv/power_stage request (lockstep: "
+                "wait for it as for the command); false: drive unless the watchdog trips",
+                read_only=True,
+            ),
         )
+        inputs = [Input(contract.VOLTAGE, lag=1, required=required)]
+        if self.get_parameter("power_stage_input").value:
+            inputs.append(
+                Input(
+                    contract.POWER_STAGE,
+                    lag=1,
+                    default=contract.POWER_STAGE_DRIVE,
+                    required=required,
+                )
+            )
+        self._requested = DRIVE
+        self.loop = TickLoop(self, self._step, inputs, self.period, lockstep)
         self.health.watch(self.loop)
 
     def _on_watchdog_set(self, params) -> SetParametersResult:
@@ -186,11 +204,20 @@ class PlantNode(Node):
                 self.health.count("rejected_commands")
         else:
             self._silent_ticks += 1
+        code = inputs.get(contract.POWER_STAGE)
+        if code is not None:
+            self._requested = state_of(code) or OFF  # an unknown request: the safe state
+            if state_of(code) is None:
+                self.health.count("rejected_power_stage_requests")
         timeout = self._watchdog_timeout
         watchdog = self._silent_ticks * self.period > timeout
         if watchdog:
             self.health.count("watchdog_ticks")
-        u = 0.0 if watchdog else self._command
+        stage = OFF if watchdog else self._requested
+        self.plant.power_stage.set(stage)
+        if stage != DRIVE:
+            self.health.count(f"power_stage_{stage}_ticks")
+        u = self._command
         if tick > 0:
             u = self.injector.voltage((tick - 1) * self.period, u)
         self.plant.step(self.period if tick > 0 else 0.0, u)
@@ -205,7 +232,7 @@ class PlantNode(Node):
         ):
             pub.publish(Float64(data=value))
         if watchdog:
-            self.health.set(ERROR, "watchdog: no voltage command, driving 0 V")
+            self.health.set(ERROR, "watchdog: no voltage command, power stage off")
         elif self.health.counters.get("rejected_commands"):
             self.health.set(WARN, "non-finite voltage commands rejected")
         else:
@@ -224,7 +251,14 @@ def main(argv=None) -> int:
         + ["disturbance." + k for k in DISTURBANCE_SPECS]
         + ["sensor." + k for k in SENSOR_SPECS]
         + ["fault." + k for k in FAULT_SPECS]
-        + ["watchdog_timeout", "theta_init", "wait_for_command", "lockstep", "rate_hz"],
+        + [
+            "watchdog_timeout",
+            "theta_init",
+            "wait_for_command",
+            "power_stage_input",
+            "lockstep",
+            "rate_hz",
+        ],
         PlantNode,
         argv,
     )

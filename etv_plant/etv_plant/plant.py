@@ -33,6 +33,7 @@ from scipy.linalg import expm
 
 from etv_core.errors import ParameterError
 from etv_core.parameters import PhysicalParams
+from etv_plant.power_stage import PowerStage
 
 BREAKAWAY_SPLIT = 32
 """A sub-step in which the plate breaks away is finished in pieces of h / 32 (the
@@ -145,6 +146,7 @@ class ThrottlePlant:
         self._d_rng = np.random.default_rng(disturbances.seed)
         self._sensor_rng = np.random.default_rng(sensor.seed)
         self._zoh_cache: dict[float, tuple] = {}
+        self.power_stage = PowerStage(params.v_supply, params.Kv)
 
     # -- public ---------------------------------------------------------------
     def step(self, dt: float, voltage: float) -> None:
@@ -152,7 +154,8 @@ class ThrottlePlant:
 
         ``dt == 0`` holds the state; a negative or non-finite ``dt`` raises
         ``ValueError``; a non-finite voltage applies 0 V (the driver's safe
-        state) and is counted in ``rejected_commands``.
+        state) and is counted in ``rejected_commands``. The command reaches the
+        motor through :attr:`power_stage` (drive, brake or off).
         """
         if not math.isfinite(dt) or dt < 0.0:
             raise ValueError(f"dt must be finite and >= 0, got {dt!r}")
@@ -162,7 +165,7 @@ class ThrottlePlant:
             self.rejected_commands += 1
             voltage = 0.0
         p = self.p
-        u = min(max(float(voltage), -p.v_supply), p.v_supply)
+        u = self.power_stage.fixed_voltage(voltage)
         self.voltage_applied = u
         self.disturbance = (
             float(self._d_rng.normal(0.0, self.dist.d_std)) if self.dist.d_std > 0.0 else 0.0
@@ -175,12 +178,29 @@ class ThrottlePlant:
         n = max(1, math.ceil(dt / self.max_substep - 1e-9))
         h = dt / n
         tau_load = self.dist.load_torque if self.t + 0.5 * dt >= self.dist.load_time else 0.0
+        if u is None:
+            self._steps_open(n, h, tau_load)
+        else:
+            for _ in range(n):
+                if self.stuck:
+                    self._substep_stuck(h, u, tau_load)
+                else:
+                    self._substep_free(h, u, tau_load)
+        self.t += dt
+
+    def _steps_open(self, n: int, h: float, tau_load: float) -> None:
+        """``n`` sub-steps with the bridge off; ``voltage_applied`` is their mean."""
+        stage, total = self.power_stage, 0.0
         for _ in range(n):
+            before = self.current
+            u = stage.terminal_voltage(before, self.omega)
+            total += u
             if self.stuck:
                 self._substep_stuck(h, u, tau_load)
             else:
                 self._substep_free(h, u, tau_load)
-        self.t += dt
+            self.current = stage.settle(before, self.current, self.omega)
+        self.voltage_applied = total / n
 
     def sample(self) -> PlantOutput:
         """The current outputs; draws one sensor-noise sample."""

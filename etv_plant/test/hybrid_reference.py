@@ -142,3 +142,62 @@ class HybridReference:
                 self.x[0] = p.theta_max if which == 2 else p.theta_min
                 self.x[1] = 0.0
                 self.stuck = True
+
+
+def spring_return_time(p, i0: float, state: str, diode_drop: float = 0.7) -> float:
+    """Time from the bridge leaving drive until a plate resting on the open stop with
+    current ``i0`` first reaches theta0, with the bridge in ``state`` (``brake``: 0 V
+    across the motor; ``off``: free-wheel at ``-(v_supply + 2 diode_drop)`` until the
+    current is zero, then no current). Event-driven, independent of the plant core."""
+    vc = p.v_supply + 2.0 * diode_drop
+    u = 0.0 if state == "brake" else -vc
+    # resting on the stop: i(t) = u/R + (i0 - u/R) exp(-R t / L) until the net torque
+    # Kt i - m1 (theta_max - theta0) falls below the stop's band edge D - Fs
+    i_b = (p.D - p.Fs + p.m1 * (p.theta_max - p.theta0)) / p.Kt
+    i_inf = u / p.R
+    if not (i_inf < i_b < i0):
+        raise ValueError("the plate does not leave the stop")
+    t = p.L / p.R * math.log((i0 - i_inf) / (i_b - i_inf))
+    x = [p.theta_max, 0.0, i_b]
+
+    def rhs(_t, z, u=u):
+        return [
+            z[1],
+            (p.Kt * z[2] - p.B * z[1] + p.Fs - p.m1 * (z[0] - p.theta0) - p.D) / p.J,
+            (u - p.R * z[2] - p.Kv * z[1]) / p.L,
+        ]
+
+    def at_theta0(_t, z):
+        return z[0] - p.theta0
+
+    def at_zero_current(_t, z):
+        return z[2]
+
+    def reversed_(_t, z):
+        return z[1]
+
+    at_theta0.terminal = at_zero_current.terminal = reversed_.terminal = True
+    reversed_.direction = 1.0
+    events = [at_theta0, reversed_] + ([at_zero_current] if state == "off" else [])
+    sol = solve_ivp(rhs, (t, t + 10.0), x, method="DOP853", events=events, **TOL)
+    if len(sol.t_events[0]):
+        return float(sol.t_events[0][0])
+    if len(sol.t_events[1]) or not (state == "off" and len(sol.t_events[2])):
+        raise ValueError("the plate stopped before theta0")
+    t, (th, w, _) = float(sol.t_events[2][0]), sol.y_events[2][0]
+    assert abs(p.Kv * w) <= vc  # the diodes block from here on: i = 0
+
+    def rhs_open(_t, z):
+        return [z[1], (-p.B * z[1] + p.Fs - p.m1 * (z[0] - p.theta0) - p.D) / p.J]
+
+    def stopped(_t, z):
+        return z[1]
+
+    stopped.terminal = True
+    stopped.direction = 1.0
+    sol = solve_ivp(
+        rhs_open, (t, t + 10.0), [th, w], method="DOP853", events=[at_theta0, stopped], **TOL
+    )
+    if not len(sol.t_events[0]):
+        raise ValueError("the plate stopped before theta0")
+    return float(sol.t_events[0][0])

@@ -129,7 +129,9 @@ class Recorder(Node):
         self.bag_dir = self._writer.path
         self.counts: dict[str, int] = {t: 0 for t in self.topics}
         self.lost: dict[str, int] = {t: 0 for t in self.topics}
-        self._single_publisher = set(contract.DATA_TOPICS) | {contract.CLOCK_TOPIC}
+        self._single_publisher = set(contract.DATA_TOPICS + contract.SAFETY_TOPICS) | {
+            contract.CLOCK_TOPIC
+        }
         self._last_seq: dict[str, int] = {}
         self._subs = {}
         self._now = self._receive_clock()

@@ -48,7 +48,7 @@ def _write(bag_dir: Path, n: int = N, **kwargs) -> dict:
     with Rosbag2McapWriter(bag_dir, TOPICS, **kwargs) as writer:
         for k in range(n):
             log, pub = 1_000_000 * k + 5, 2_000_000_000 + 1_000_000 * k
-            for i, topic in enumerate(contract.DATA_TOPICS):
+            for i, topic in enumerate(contract.DATA_TOPICS + contract.SAFETY_TOPICS):
                 value = k + i / 100.0
                 writer.add_message(topic, serialize_message(Float64(data=value)), log, pub)
                 written[topic].append((log, pub, value))

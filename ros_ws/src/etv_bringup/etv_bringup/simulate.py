@@ -6,8 +6,9 @@ updates with ``y_k`` and ``u_{k-1}``; the controller computes ``u_k``. The
 lockstep node suite runs exactly this order, so the two agree to the bit.
 The nodes' safety layers run here too: the plant's injected faults
 (``fault.*``), the observer's input checks and residual monitor
-(``residual.*``) and the controller's fallback (``fallback_ticks``), so a fault
-scenario also agrees to the bit.
+(``residual.*``) and the controller's fallback (``fallback_ticks``, which switches
+the plant's power stage off one tick later, as ``/etv/power_stage`` does), so a
+fault scenario also agrees to the bit.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from etv_observer.residual import MonitoredObserver, ResidualConfig
 from etv_observer.strategies import make_observer
 from etv_plant.faults import FaultInjector, Faults
 from etv_plant.plant import Disturbances, Sensor, ThrottlePlant
+from etv_plant.power_stage import state_of
 from etv_reference.profiles import Reference, ReferenceConfig
 
 
@@ -73,6 +75,7 @@ def simulate(scenario: Scenario, gains) -> dict[str, np.ndarray]:
         ResidualConfig(**_prefixed(params.get("etv_observer", {}), "residual.")),
         (plate.theta_min, plate.theta_max),
         plate.v_supply,
+        -plate.a32,
     )
     safe = SafeController(controller, controller.config.fallback_ticks)
     dt = 1.0 / scenario.rate_hz
@@ -88,15 +91,17 @@ def simulate(scenario: Scenario, gains) -> dict[str, np.ndarray]:
         )
     )
     out = {t: np.empty(n) for t in topics}
-    u = 0.0
+    u, stage = 0.0, contract.POWER_STAGE_DRIVE
     for k in range(n):
         step = dt if k > 0 else 0.0
+        plant.power_stage.set(state_of(stage))
         plant.step(step, faults.voltage((k - 1) * dt, u) if k > 0 else u)
         s = plant.sample()
         y = faults.measure(k * dt, s.angle_measured)
         y_d, _ = reference.value(k * dt)
-        x_hat = observer.update(step, y, u)
+        x_hat = observer.update(step, y, u, bridge_off=stage == contract.POWER_STAGE_OFF)
         u = safe.update(step, x_hat, y, y_d)
+        stage = safe.power_stage
         for topic, value in zip(
             topics,
             (

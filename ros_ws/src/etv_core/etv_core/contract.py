@@ -27,6 +27,10 @@ TRUTH_VELOCITY = "/etv/truth/velocity"  # plate angular velocity [rad/s]
 TRUTH_CURRENT = "/etv/truth/current"  # armature current [A]
 TRUTH_VOLTAGE_APPLIED = "/etv/truth/voltage_applied"  # after supply saturation [V]
 TRUTH_DISTURBANCE = "/etv/truth/disturbance"  # unknown input d(t) [-]
+POWER_STAGE = "/etv/power_stage"  # the controller's power-stage request, a code below
+POWER_STAGE_OFF, POWER_STAGE_BRAKE, POWER_STAGE_DRIVE = 0.0, 1.0, 2.0
+"""``/etv/power_stage`` codes: bridge open (the safe state: the spring returns the plate),
+0 V across the motor, drive the voltage command."""
 DIAGNOSTICS = "/diagnostics"
 CLOCK_TOPIC = "/clock"
 RECORDER_STATUS = "/etv/recorder/status"  # DiagnosticArray: publishers matched per topic
@@ -64,7 +68,13 @@ TRUTH_TOPICS = (
 DATA_TOPICS = (REFERENCE, ANGLE, VOLTAGE, ESTIMATE_ANGLE, ESTIMATE_VELOCITY) + TRUTH_TOPICS
 """Every Float64 topic of the contract."""
 
-TOPIC_TYPES = {**{t: FLOAT64 for t in DATA_TOPICS}, DIAGNOSTICS: DIAGNOSTIC_ARRAY}
+SAFETY_TOPICS = (POWER_STAGE,)
+"""Float64 topics of the safety layer (recorded; not every loop has them)."""
+
+TOPIC_TYPES = {
+    **{t: FLOAT64 for t in DATA_TOPICS + SAFETY_TOPICS},
+    DIAGNOSTICS: DIAGNOSTIC_ARRAY,
+}
 """Topic -> ROS type name, for everything a recorder should capture."""
 
 
