@@ -93,6 +93,7 @@ def test_realtime_watchdog_returns_plate_to_limp_home(ros_context):
     truth = probe.seen[contract.TRUTH_ANGLE]
     assert spin_until(ex, lambda: len(truth) > 10 and truth[-1] == plant.physical.theta0, 30)
     assert plant.health.counters.get("watchdog_ticks", 0) > 0
+    assert "watchdog_trips" not in plant.health.counters  # no command had begun: no trip
     assert probe.seen[contract.TRUTH_ANGLE][-1] == pytest.approx(plant.physical.theta0)
     assert any(s.level == ERROR for m in probe.diag for s in m.status)
     assert probe.seen[contract.TRUTH_CURRENT][-1] == 0.0  # bridge open

@@ -127,3 +127,20 @@ def test_cli_errors_are_one_line(tmp_path, capsys):
     assert "unknown scenario 'nope'" in err and "Traceback" not in err
     with pytest.raises(SystemExit):
         run_main(["--duration", "-1"])
+
+
+def test_exit_status_tells_a_faulty_run_from_a_healthy_one(tmp_path, capfd):
+    common = ["--no-plots", "--quiet"]
+    ok = run_main(
+        ["--duration", "0.3", "--out", str(tmp_path / "ok"), "--domain-id", str(next_domain_id())]
+        + common
+    )
+    assert ok == 0 and "health: ok (exit 0)" in capfd.readouterr().out
+    code = run_main(
+        ["--scenario", "faults-dropout", "--duration", "1.3", "--out", str(tmp_path / "bad")]
+        + ["--domain-id", str(next_domain_id())]
+        + common
+    )
+    out = capfd.readouterr().out
+    assert code == 4 + 8  # the observer's sensor fault, and the controller's fallback
+    assert "health: fault + fallback (exit 12)" in out and "etv_observer: sensor fault" in out

@@ -151,8 +151,10 @@ class MonitoredObserver:
     * Once the monitor latches, :meth:`update` returns NaN estimates: the
       controller rejects them and falls back to its safe command.
     * With the power stage off no current flows: the reduced model sees that as the
-      command ``back_emf * x_hat_2`` (``back_emf = -a32``, the motor's Kv), which
-      :meth:`update` feeds the core instead of the (meaningless) command.
+      command ``back_emf * velocity`` (``back_emf = -a32``, the motor's Kv), which
+      :meth:`update` feeds the core instead of the (meaningless) command. The velocity
+      is the difference of the last two valid angles, not the estimate: fed back, the
+      estimate would cancel the model's electrical damping and run away.
     """
 
     def __init__(
@@ -170,6 +172,7 @@ class MonitoredObserver:
         self.clamped = 0
         self.rejected = 0
         self._last: tuple[float, float] | None = None  # last estimate from a valid angle
+        self._y_prev: float | None = None  # last valid angle
         self._steady = True  # the previous tick had exactly one new sample
         self.irregular = 0  # realtime ticks whose residual was not judged (timing)
         self.x_hat = core.x_hat
@@ -199,12 +202,13 @@ class MonitoredObserver:
         if not steady:
             self.irregular += 1
         dt = dt * samples
+        ok = self.monitor.in_range(y)
         if bridge_off:
-            u_prev = self.back_emf * (self._last[1] if self._last is not None else 0.0)
+            moved = y - self._y_prev if self._y_prev is not None and ok else 0.0
+            u_prev = self.back_emf * moved / dt if dt > 0.0 else 0.0
         if math.isfinite(u_prev) and abs(u_prev) > self.v_supply:
             self.clamped += 1
             u_prev = math.copysign(self.v_supply, u_prev)
-        ok = self.monitor.in_range(y)
         if not ok or not math.isfinite(u_prev):
             self.rejected += 1
         pred = (
@@ -216,6 +220,8 @@ class MonitoredObserver:
         x = self.core.update(dt, y if ok else math.nan, u_prev)
         if ok and math.isfinite(u_prev):
             self._last = (float(x[0]), float(x[1]))
+        if ok:
+            self._y_prev = float(y)
         self.x_hat = _NAN2 if self.monitor.latched else x
         return self.x_hat
 

@@ -149,6 +149,8 @@ class PlantNode(Node):
         self._pubs = [self.create_publisher(Float64, t, qos) for t in topics]
         self.health = Health(self, "etv_plant")
         self._command = 0.0
+        self._commanded = False  # a finite command has arrived
+        self._watchdog = False
         self._silent_ticks = 0
         self.declare_parameter(
             "wait_for_command",
@@ -197,7 +199,7 @@ class PlantNode(Node):
             if u is None:
                 pass  # lockstep without a controller: nothing to apply
             elif math.isfinite(u):
-                self._command = u
+                self._command, self._commanded = u, True
                 if abs(u) > self.physical.v_supply:
                     self.health.count("clamped_commands")  # the bridge saturates it
             else:
@@ -213,6 +215,9 @@ class PlantNode(Node):
         watchdog = self._silent_ticks * self.period > timeout
         if watchdog:
             self.health.count("watchdog_ticks")
+            if self._commanded and not self._watchdog:  # not before the first command
+                self.health.count("watchdog_trips")
+        self._watchdog = watchdog
         stage = OFF if watchdog else self._requested
         self.plant.power_stage.set(stage)
         if stage != DRIVE:

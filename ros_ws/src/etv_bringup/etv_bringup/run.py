@@ -5,6 +5,11 @@ CPU allows) and ``realtime`` (wall clock, every node on its own timer).
 Layouts: ``--processes one`` (every node in this process, one executor) and
 ``--processes many`` (each node its own process, started from its entry point
 with a generated ``--params-file``, as a user would).
+
+Exit status: 0 only for a run that ended healthy; otherwise the sum of 4 (a
+fault latched), 8 (the controller fell back), 16 (the plant's watchdog tripped)
+and 32 (samples lost); 1: no metrics, 2: the run could not be done, 130:
+interrupted. The summary's ``health:`` line says which (:mod:`etv_bringup.verdict`).
 """
 
 from __future__ import annotations
@@ -650,12 +655,16 @@ def main(argv: list[str] | None = None) -> int:
     )
     from etv_bringup.summary import summarise
 
+    expected = None
+    if result.mode == "lockstep":
+        expected = {t: result.ticks for t in _produced_topics(scenario)}
     try:
-        print(summarise(result.bag, plots=not opts.no_plots))
+        text, code = summarise(result.bag, plots=not opts.no_plots, expected=expected)
     except ValueError as exc:
         print(f"etv-run: no metrics for this bag: {exc}", file=sys.stderr)
         return 1
-    return 0
+    print(text)
+    return code
 
 
 if __name__ == "__main__":

@@ -7,6 +7,7 @@ from pathlib import Path
 from etv_bag.bag_reader import read_bag
 from etv_bringup.bag_cli import _fmt, summary
 from etv_bringup.metrics import bag_metrics
+from etv_bringup.verdict import describe, verdict
 
 
 def edge_floor(params_name: str, before: float, after: float) -> float | None:
@@ -24,10 +25,14 @@ def edge_floor(params_name: str, before: float, after: float) -> float | None:
         return None
 
 
-def summarise(bag_dir, plots: bool = True) -> str:
-    """Text summary of a recorded run; writes ``<bag>/plots/*.png`` when ``plots``."""
+def summarise(
+    bag_dir, plots: bool = True, expected: dict[str, int] | None = None
+) -> tuple[str, int]:
+    """Text summary of a recorded run and its exit status (:mod:`etv_bringup.verdict`;
+    ``expected``: messages per topic); writes ``<bag>/plots/*.png`` when ``plots``."""
     bag = read_bag(bag_dir)
     m = bag_metrics(bag)
+    code, reasons = verdict(m, expected)
     params = bag.custom_data.get("params", "dv-e5")
     lines = [f"metrics of {bag_dir} (angle: {m['angle_topic']}):"]
     lines += [f"  {label:<32}{_fmt(value, unit)}" for label, value, unit in summary(m)]
@@ -52,4 +57,5 @@ def summarise(bag_dir, plots: bool = True) -> str:
 
         written = plot_bag(bag, Path(bag_dir) / "plots")
         lines.append(f"plots: {len(written)} PNG files in {Path(bag_dir) / 'plots'}")
-    return "\n".join(lines)
+    lines.append(describe(code, reasons))
+    return "\n".join(lines), code
