@@ -198,3 +198,38 @@ def test_params_file_is_loaded(domain_id, tmp_path):
         plant.destroy_node()
     finally:
         rclpy.try_shutdown(context=ctx)
+
+
+def test_commands_from_a_second_publisher_are_rejected_and_named(ros_context):
+    plant, probe, ex = _setup(ros_context, lockstep=True)
+    intruder = Node("intruder", context=ros_context)
+    ex.add_node(intruder)
+    assert spin_until(
+        ex,
+        lambda: (
+            plant.count_publishers(contract.VOLTAGE) == 1
+            and probe.count_subscribers(contract.CLOCK_TOPIC) > 0
+        ),
+        10,
+    )
+    evil = None
+    for k in range(120):
+        probe.publish_tick(k, plant.period)
+        assert spin_until(ex, lambda: len(probe.seen[contract.TRUTH_ANGLE]) == k + 1, 10), k
+        if k == 20:  # a local process starts publishing 12 V while the owner commands 0.5 V
+            evil = intruder.create_publisher(Float64, contract.VOLTAGE, topic_qos())
+            assert spin_until(ex, lambda: evil.get_subscription_count() > 0, 10)
+        if evil is not None:
+            evil.publish(Float64(data=12.0))
+        probe.voltage.publish(Float64(data=0.5))
+        assert spin_until(ex, lambda: plant.loop.received[contract.VOLTAGE] == k + 1, 10), k
+    applied = probe.seen[contract.TRUTH_VOLTAGE_APPLIED]
+    assert applied[1:] == [0.5] * 119  # never the intruder's 12 V
+    authority = plant.authority[contract.VOLTAGE]
+    assert authority.rejected >= 90 and authority.owner.startswith("/probe (gid ")
+    counted = plant.health.counters["rejected_foreign_commands"]  # as of the last tick
+    assert authority.rejected - 1 <= counted <= authority.rejected
+    assert plant.health.level == ERROR and "/intruder (gid" in plant.health.message
+    plant.destroy_node()
+    probe.destroy_node()
+    intruder.destroy_node()

@@ -6,8 +6,11 @@ non-finite command is rejected (the last valid one is held) and counted. The
 command reaches the motor through the power stage (:mod:`etv_plant.power_stage`):
 ``/etv/power_stage`` (the controller's request, lag one tick as the command)
 selects drive, brake or off; no command for longer than ``watchdog_timeout``
-switches the bridge off, so the spring alone returns the plate to limp-home. A
-command beyond the supply is clamped by the bridge
+switches the bridge off, so the spring alone returns the plate to limp-home.
+Command authority (:mod:`etv_ros.authority`): both topics are accepted from one
+publisher only (the first, or the node ``command_source`` names); another
+publisher's messages are rejected and counted (``rejected_foreign_commands``) and
+reported as ERROR naming it. A command beyond the supply is clamped by the bridge
 and counted. Faults (``fault.*``, :mod:`etv_plant.faults`: stuck sensor,
 offset, noise burst, dropout as NaN angles, actuator loss) are injected at
 their times and counted on ``/diagnostics`` (``injected.*``). Physical,
@@ -31,6 +34,7 @@ from etv_core.parameters import PhysicalParams
 from etv_plant.faults import FaultInjector, Faults
 from etv_plant.plant import Disturbances, Sensor, ThrottlePlant
 from etv_plant.power_stage import DRIVE, OFF, state_of
+from etv_ros.authority import CommandAuthority
 from etv_ros.diagnostics import ERROR, OK, WARN, Health
 from etv_ros.loop import Input, TickLoop, declare_loop_params, loop_overrides
 from etv_ros.node_params import DataclassParams, Spec
@@ -171,7 +175,29 @@ class PlantNode(Node):
                 read_only=True,
             ),
         )
-        inputs = [Input(contract.VOLTAGE, lag=1, required=required)]
+        self.declare_parameter(
+            "command_source",
+            "",
+            ParameterDescriptor(
+                description="the one node (/namespace/name) whose commands are accepted; "
+                "empty: the first publisher",
+                read_only=True,
+            ),
+        )
+        source = self.get_parameter("command_source").value
+        self.authority = {
+            t: CommandAuthority(self, t, source)  # the name the input subscribes
+            for t in (contract.VOLTAGE, contract.POWER_STAGE)
+        }
+        self._intruders_reported = 0
+        inputs = [
+            Input(
+                contract.VOLTAGE,
+                lag=1,
+                required=required,
+                gate=self.authority[contract.VOLTAGE].accept,
+            )
+        ]
         if self.get_parameter("power_stage_input").value:
             inputs.append(
                 Input(
@@ -179,6 +205,7 @@ class PlantNode(Node):
                     lag=1,
                     default=contract.POWER_STAGE_DRIVE,
                     required=required,
+                    gate=self.authority[contract.POWER_STAGE].accept,
                 )
             )
         self._requested = DRIVE
@@ -236,13 +263,32 @@ class PlantNode(Node):
             self._pubs, (y, out.theta, out.omega, out.current, out.voltage_applied, out.disturbance)
         ):
             pub.publish(Float64(data=value))
+        foreign = sum(a.rejected for a in self.authority.values())
+        if foreign:
+            self.health.counters["rejected_foreign_commands"] = foreign
         if watchdog:
             self.health.set(ERROR, "watchdog: no voltage command, power stage off")
+        elif foreign:
+            self._report_intruders(foreign)
         elif self.health.counters.get("rejected_commands"):
             self.health.set(WARN, "non-finite voltage commands rejected")
         else:
             self.health.set(OK, "ok")
         self.health.maybe_publish(tick)
+
+    def _report_intruders(self, foreign: int) -> None:
+        a = self.authority[contract.VOLTAGE]
+        intruders = sorted({n for x in self.authority.values() for n in x.intruders})
+        self.health.set(
+            ERROR,
+            f"command authority: {foreign} commands from other publishers rejected "
+            f"(intruders: {', '.join(intruders) or 'unknown'}); accepting only "
+            f"{a.owner or 'nobody (two publishers before the first command)'}",
+        )
+        if len(intruders) > self._intruders_reported:
+            self._intruders_reported = len(intruders)
+            self.get_logger().error(self.health.message)
+            self.health.publish()
 
 
 def main(argv=None) -> int:
@@ -261,6 +307,7 @@ def main(argv=None) -> int:
             "theta_init",
             "wait_for_command",
             "power_stage_input",
+            "command_source",
             "lockstep",
             "rate_hz",
         ],

@@ -7,9 +7,10 @@ Layouts: ``--processes one`` (every node in this process, one executor) and
 with a generated ``--params-file``, as a user would).
 
 Exit status: 0 only for a run that ended healthy; otherwise the sum of 4 (a
-fault latched), 8 (the controller fell back), 16 (the plant's watchdog tripped)
-and 32 (samples lost); 1: no metrics, 2: the run could not be done, 130:
-interrupted. The summary's ``health:`` line says which (:mod:`etv_bringup.verdict`).
+fault latched), 8 (the controller fell back), 16 (the plant's watchdog tripped),
+32 (samples lost) and 64 (commands from a foreign publisher rejected); 1: no
+metrics, 2: the run could not be done, 130: interrupted. The summary's
+``health:`` line says which (:mod:`etv_bringup.verdict`).
 """
 
 from __future__ import annotations

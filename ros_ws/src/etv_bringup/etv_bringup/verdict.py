@@ -16,14 +16,21 @@ code  meaning
 16    the plant's watchdog opened the bridge (the command stopped after it had begun)
 32    samples lost: the recorder saw gaps in a topic, or a topic has fewer
       messages than the run had ticks (lockstep)
+64    the plant rejected commands from a publisher other than the controller
 130   interrupted (Ctrl-C, SIGTERM)
 ====  ======================================================================
 """
 
 from __future__ import annotations
 
-FAULT, FALLBACK, WATCHDOG, LOST = 4, 8, 16, 32
-CODES = {FAULT: "fault", FALLBACK: "fallback", WATCHDOG: "watchdog", LOST: "lost samples"}
+FAULT, FALLBACK, WATCHDOG, LOST, INTRUDER = 4, 8, 16, 32, 64
+CODES = {
+    FAULT: "fault",
+    FALLBACK: "fallback",
+    WATCHDOG: "watchdog",
+    LOST: "lost samples",
+    INTRUDER: "foreign commands",
+}
 
 
 def _count(values: dict, key: str) -> int:
@@ -54,6 +61,9 @@ def verdict(metrics: dict, expected: dict[str, int] | None = None) -> tuple[int,
                 f"watchdog: {node}: tripped {_count(v, 'watchdog_trips')} time(s), "
                 f"{_count(v, 'watchdog_ticks')} ticks with the bridge off"
             )
+        if _count(v, "rejected_foreign_commands"):
+            code |= INTRUDER
+            reasons.append(f"foreign commands: {node}: {status['message']}")
     lost = {t: n for t, n in (metrics.get("lost_reported_by_recorder") or {}).items() if n}
     short = {
         t: (metrics["messages"].get(t, {}).get("count", 0), n)

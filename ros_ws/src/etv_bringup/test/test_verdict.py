@@ -44,6 +44,13 @@ def test_every_finding_sets_its_bit_and_is_named():
     assert "/etv/angle: 3 lost" in text and "/etv/voltage: 990 of 1000" in text
 
 
+def test_foreign_commands_are_named():
+    msg = "command authority: 5 commands from other publishers rejected (intruders: /x (gid 01))"
+    m = _metrics({"/etv_plant": (msg, {"rejected_foreign_commands": "5"})})
+    code, reasons = verdict(m)
+    assert code == 64 and "/x (gid 01)" in reasons[0]
+
+
 def test_watchdog_ticks_before_the_first_command_are_not_a_trip():
     m = _metrics({"/etv_plant": ("ok", {"watchdog_ticks": "40"})})
     assert verdict(m) == (0, [])

@@ -57,6 +57,9 @@ class Input:
     lag: int = 0
     default: float = 0.0
     required: bool = True
+    gate: Callable[[dict], bool] | None = None
+    """``gate(message_info)`` False drops the message before it is counted or queued
+    (:class:`etv_ros.authority.CommandAuthority`)."""
 
 
 StepFn = Callable[[int, Mapping[str, float]], None]
@@ -148,7 +151,8 @@ class TickLoop:
             self._timer = node.create_timer(self.period, self._on_timer)
 
     def _make_cb(self, topic: str):
-        lag = next(i.lag for i in self._inputs if i.topic == topic)
+        inp = next(i for i in self._inputs if i.topic == topic)
+        lag = inp.lag
 
         def cb(msg: Float64) -> None:
             self.received[topic] += 1
@@ -162,7 +166,14 @@ class TickLoop:
                     self.extra[topic] += 1
                 self._latest[topic] = msg.data
 
-        return cb
+        if inp.gate is None:
+            return cb
+
+        def gated(msg: Float64, info) -> None:
+            if inp.gate(info):
+                cb(msg)
+
+        return gated
 
     def _on_timer(self) -> None:
         timing = self.timing
