@@ -5,31 +5,40 @@ from __future__ import annotations
 import itertools
 import os
 import time
+from collections import deque
 
 import pytest
 
+from etv_ros.domains import parse_range, reserve_domain
 from etv_ros.env import prepare_ros_env
 
 prepare_ros_env()  # ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, AMENT_PREFIX_PATH
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 
-def _domain_range() -> tuple[int, int]:
-    """Domain ids the tests may take: ``ETV_TEST_DOMAINS=LO-HI`` (inclusive), else 100-189
-    (valid on Fast DDS with LOCALHOST). Give parallel runs disjoint ranges."""
-    spec = os.environ.get("ETV_TEST_DOMAINS", "100-189")
-    lo, _, hi = spec.partition("-")
-    return int(lo), int(hi or lo)
+def _domain_range() -> range:
+    """Domain ids the tests may take: ``ETV_TEST_DOMAINS=LO-HI`` (inclusive), or a range
+    given as ``ROS_DOMAIN_ID=LO-HI``, else 100-189 (valid on Fast DDS with LOCALHOST)."""
+    spec = os.environ.get("ETV_TEST_DOMAINS")
+    if spec is None and "-" in os.environ.get("ROS_DOMAIN_ID", ""):
+        spec = os.environ.pop("ROS_DOMAIN_ID")  # a range is no domain id for rcl
+    return parse_range(spec or "100-189")
 
 
-_LO, _HI = _domain_range()
-# Each test gets its own domain id, offset by the pid so parallel runs rarely cross.
-_DOMAIN_IDS = itertools.count((os.getpid() * 7) % (_HI - _LO + 1))
+_RANGE = _domain_range()
+_OFFSET = itertools.count((os.getpid() * 7) % len(_RANGE))
+_HELD: deque = deque()  # the latest reservations; a test may run two loops at once
 
 
 def next_domain_id() -> int:
-    """A domain id for one test, cycling through the range of :func:`_domain_range`."""
-    return _LO + next(_DOMAIN_IDS) % (_HI - _LO + 1)
+    """A domain id for one test from :func:`_domain_range`, reserved through
+    domain_coordinator as ``etv-run --isolate`` does, so that parallel test runs and
+    isolated runs on this host never share one (held until four more are taken)."""
+    reservation = reserve_domain(_RANGE, next(_OFFSET))
+    _HELD.append(reservation)
+    if len(_HELD) > 4:
+        _HELD.popleft().release()
+    return reservation.domain_id
 
 
 @pytest.fixture

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 
 import pytest
 from conftest import spin_until
@@ -201,35 +202,42 @@ def test_params_file_is_loaded(domain_id, tmp_path):
 
 
 def test_commands_from_a_second_publisher_are_rejected_and_named(ros_context):
-    plant, probe, ex = _setup(ros_context, lockstep=True)
+    plant, probe, ex = _setup(ros_context, rate_hz=200.0)  # realtime
     intruder = Node("intruder", context=ros_context)
     ex.add_node(intruder)
-    assert spin_until(
-        ex,
-        lambda: (
-            plant.count_publishers(contract.VOLTAGE) == 1
-            and probe.count_subscribers(contract.CLOCK_TOPIC) > 0
-        ),
-        10,
-    )
-    evil = None
-    for k in range(120):
-        probe.publish_tick(k, plant.period)
-        assert spin_until(ex, lambda: len(probe.seen[contract.TRUTH_ANGLE]) == k + 1, 10), k
-        if k == 20:  # a local process starts publishing 12 V while the owner commands 0.5 V
-            evil = intruder.create_publisher(Float64, contract.VOLTAGE, topic_qos())
-            assert spin_until(ex, lambda: evil.get_subscription_count() > 0, 10)
-        if evil is not None:
-            evil.publish(Float64(data=12.0))
-        probe.voltage.publish(Float64(data=0.5))
-        assert spin_until(ex, lambda: plant.loop.received[contract.VOLTAGE] == k + 1, 10), k
     applied = probe.seen[contract.TRUTH_VOLTAGE_APPLIED]
-    assert applied[1:] == [0.5] * 119  # never the intruder's 12 V
+
+    def command_for(seconds: float, evil=None) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            probe.voltage.publish(Float64(data=0.5))
+            if evil is not None:
+                evil.publish(Float64(data=12.0))
+            ex.spin_once(timeout_sec=0.002)
+
+    assert spin_until(ex, lambda: plant.count_publishers(contract.VOLTAGE) == 1, 10)
+    command_for(0.5)
+    assert plant._command == 0.5 and applied[-1] == 0.5
     authority = plant.authority[contract.VOLTAGE]
-    assert authority.rejected >= 90 and authority.owner.startswith("/probe (gid ")
-    counted = plant.health.counters["rejected_foreign_commands"]  # as of the last tick
-    assert authority.rejected - 1 <= counted <= authority.rejected
+    assert authority.owner.startswith("/probe (gid ")
+
+    evil = intruder.create_publisher(Float64, contract.VOLTAGE, topic_qos())
+    assert spin_until(ex, lambda: plant.count_publishers(contract.VOLTAGE) == 2, 10)
+    start = len(applied)
+    command_for(0.5, evil)  # a local process publishes 12 V beside the owner's 0.5 V
+    assert 12.0 not in applied  # never applied
+    assert authority.rejected > 50 and plant._command == 0.5
+    assert plant.health.counters["watchdog_ticks"] > 0  # the bridge opened meanwhile
+    assert max(abs(v) for v in applied[start + 20 :]) < 0.5  # back-EMF only
     assert plant.health.level == ERROR and "/intruder (gid" in plant.health.message
+    intruder.destroy_publisher(evil)
+    assert spin_until(ex, lambda: plant.count_publishers(contract.VOLTAGE) == 1, 10)
+    rejected = authority.rejected
+    while authority.pending or authority.rejected == rejected:  # the queue's depth more
+        probe.voltage.publish(Float64(data=0.5))
+        ex.spin_once(timeout_sec=0.0)
+    command_for(0.3)  # the owner alone again: followed
+    assert applied[-1] == 0.5 and 12.0 not in applied
     plant.destroy_node()
     probe.destroy_node()
     intruder.destroy_node()

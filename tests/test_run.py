@@ -144,3 +144,52 @@ def test_exit_status_tells_a_faulty_run_from_a_healthy_one(tmp_path, capfd):
     out = capfd.readouterr().out
     assert code == 4 + 8  # the observer's sensor fault, and the controller's fallback
     assert "health: fault + fallback (exit 12)" in out and "etv_observer: sensor fault" in out
+
+
+def test_two_runs_on_one_domain_cannot_cross(tmp_path):
+    """Started at the same instant, neither run sees the other before it starts: the check
+    before tick 0 and during the run stops at least one with one line; a run that goes on
+    alone records only its own messages and exits 0."""
+    domain = str(next_domain_id())
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    cmd = [str(Path(sys.executable).parent / "etv-run"), "--duration", "5", "--no-plots"]
+    cmd += ["--quiet", "--domain-id", domain, "--out"]
+    procs = [
+        subprocess.Popen(
+            cmd + [str(tmp_path / name)], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE
+        )
+        for name in ("a", "b")
+    ]
+    codes = []
+    for name, p in zip(("a", "b"), procs):
+        _, err = p.communicate(timeout=240)
+        err = err.decode()
+        assert "Traceback" not in err
+        codes.append(p.returncode)
+        if p.returncode == 0:
+            bag = read_bag(tmp_path / name)
+            assert all(bag.topics[t].count == 5000 for t in contract.DATA_TOPICS)
+            continue
+        assert p.returncode == 2, err[-2000:]
+        line = next(x for x in err.splitlines() if x.startswith("etv-run: error:"))
+        if "stalled" in line:  # the other run left before this one's next look
+            assert "while a node not yet discovered" in line or "while /etv_" in line
+        else:
+            assert f"ROS_DOMAIN_ID {domain} is not this run's alone: /etv/" in line
+            assert "publishers, expected 1: " in line and "(gid " in line
+        assert "--isolate" in line
+    assert 2 in codes
+
+
+def test_isolate_takes_a_free_domain_and_prints_it(tmp_path, capfd):
+    from conftest import _RANGE
+
+    held = next_domain_id()  # reserved by this test process: --isolate must skip it
+    code = run_main(
+        ["--duration", "0.2", "--isolate", f"{_RANGE[0]}-{_RANGE[-1]}"]
+        + ["--out", str(tmp_path / "iso"), "--no-plots", "--quiet"]
+    )
+    err = capfd.readouterr().err
+    assert code == 0, err[-2000:]
+    taken = int(err.split("isolated on ROS_DOMAIN_ID=")[1].split()[0])
+    assert taken in _RANGE and taken != held

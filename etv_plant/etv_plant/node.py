@@ -7,10 +7,12 @@ command reaches the motor through the power stage (:mod:`etv_plant.power_stage`)
 ``/etv/power_stage`` (the controller's request, lag one tick as the command)
 selects drive, brake or off; no command for longer than ``watchdog_timeout``
 switches the bridge off, so the spring alone returns the plate to limp-home.
-Command authority (:mod:`etv_ros.authority`): both topics are accepted from one
-publisher only (the first, or the node ``command_source`` names); another
-publisher's messages are rejected and counted (``rejected_foreign_commands``) and
-reported as ERROR naming it. A command beyond the supply is clamped by the bridge
+Command authority (:mod:`etv_ros.authority`): both topics are followed from one
+publisher only (the first, or the node ``command_source`` names) and only while
+it is alone on the topic; while another publisher is there every message is
+rejected and counted (``rejected_foreign_commands``), the watchdog opens the
+bridge, and the plant reports ERROR naming the intruder. A command beyond the
+supply is clamped by the bridge
 and counted. Faults (``fault.*``, :mod:`etv_plant.faults`: stuck sensor,
 offset, noise burst, dropout as NaN angles, actuator loss) are injected at
 their times and counted on ``/diagnostics`` (``injected.*``). Physical,
@@ -266,7 +268,9 @@ class PlantNode(Node):
         foreign = sum(a.rejected for a in self.authority.values())
         if foreign:
             self.health.counters["rejected_foreign_commands"] = foreign
-        if watchdog:
+        if foreign and any(a.contested and a.intruders for a in self.authority.values()):
+            self._report_intruders(foreign)
+        elif watchdog:
             self.health.set(ERROR, "watchdog: no voltage command, power stage off")
         elif foreign:
             self._report_intruders(foreign)
@@ -281,9 +285,10 @@ class PlantNode(Node):
         intruders = sorted({n for x in self.authority.values() for n in x.intruders})
         self.health.set(
             ERROR,
-            f"command authority: {foreign} commands from other publishers rejected "
-            f"(intruders: {', '.join(intruders) or 'unknown'}); accepting only "
-            f"{a.owner or 'nobody (two publishers before the first command)'}",
+            f"command authority: {foreign} commands rejected while another publisher was on "
+            f"the topic (intruders: {', '.join(intruders) or 'none'}); following only "
+            f"{a.owner or 'nobody (two publishers before the first command)'}, and only "
+            "while it publishes alone (meanwhile the watchdog opens the bridge)",
         )
         if len(intruders) > self._intruders_reported:
             self._intruders_reported = len(intruders)

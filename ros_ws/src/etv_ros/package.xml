@@ -7,6 +7,7 @@
   <maintainer email="etv@example.org">ETV suite maintainers</maintainer>
   <license>Apache-2.0</license>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>domain_coordinator</exec_depend>
   <exec_depend>etv_core</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>

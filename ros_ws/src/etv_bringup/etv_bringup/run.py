@@ -43,6 +43,8 @@ _OUTPUT = {
 }
 START_TIMEOUT = 30.0  # [s] for discovery of every node
 STALL_TIMEOUT = 10.0  # [s] a lockstep tick that takes longer aborts the run
+GUARD_SETTLE = 0.2  # [s] discovery window before tick 0 for another run's publishers
+GUARD_PERIOD = 0.1  # [s] the domain is checked for foreign publishers this often
 
 
 class RunError(RuntimeError):
@@ -178,6 +180,41 @@ class _Progress:
             print(file=sys.stderr)
 
 
+class _DomainGuard:
+    """Stops the run once a contract topic has a publisher that is not this run's."""
+
+    def __init__(self, node, scenario: Scenario, domain_id: int):
+        from etv_core import contract
+
+        produced = _produced_topics(scenario)
+        if "controller" in scenario.nodes:
+            produced.append(contract.POWER_STAGE)
+        self._node, self._domain = node, domain_id
+        self._own = {t: int(t in produced) for t in contract.DATA_TOPICS + contract.SAFETY_TOPICS}
+        self._next = 0.0
+
+    def settle(self, executor) -> None:
+        """Before tick 0: give another run's endpoints time to be discovered, then check."""
+        end = time.monotonic() + GUARD_SETTLE
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.02)
+        self(force=True)
+
+    def __call__(self, force: bool = False) -> None:
+        from etv_ros.domains import foreign_publishers
+
+        now = time.monotonic()
+        if not force and now < self._next:
+            return
+        self._next = now + GUARD_PERIOD
+        found = foreign_publishers(self._node, self._own)
+        if found:
+            raise RunError(
+                f"ROS_DOMAIN_ID {self._domain} is not this run's alone: {found[0]}; "
+                "stop the other run, or use --isolate or another --domain-id"
+            )
+
+
 def _wait_matched(executor, nodes, deadline: float) -> None:
     """Spin until every publisher of the in-process nodes is matched to all its readers."""
     wanted = {}
@@ -249,14 +286,21 @@ def run_in_process(
             )
             executor.add_node(master)
             _wait_matched(executor, nodes + [master], time.monotonic() + START_TIMEOUT)
+            guard = _DomainGuard(master, scenario, domain_id)
+            guard.settle(executor)
             t0 = time.monotonic()
-            ticks = _drive_lockstep(executor, master, show)
+            ticks = _drive_lockstep(
+                executor, master, show, guard=guard, explain=lambda: _intruders(nodes)
+            )
         else:
             _wait_matched(executor, nodes, time.monotonic() + START_TIMEOUT)
+            guard = _DomainGuard(recorder, scenario, domain_id)
+            guard.settle(executor)
             t0 = time.monotonic()
             end = t0 + scenario.duration
             while time.monotonic() < end:
                 executor.spin_once(timeout_sec=0.005)
+                guard()
                 show(time.monotonic() - t0)
             ticks = None
         wall = time.monotonic() - t0
@@ -290,19 +334,37 @@ def _init(ctx, domain_id: int) -> None:
     rclpy.init(context=ctx, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
 
 
-def _drive_lockstep(executor, master, show, check=lambda: None) -> int:
+def _intruders(nodes) -> str:
+    """Why an in-process lockstep run may have stalled: commands the plant rejected."""
+    for node in nodes:
+        for authority in getattr(node, "authority", {}).values():
+            if authority.intruders:
+                return (
+                    f": the plant rejected {authority.rejected} messages on {authority.topic} "
+                    f"while {', '.join(authority.intruders)} published there too (another run "
+                    "on this domain? use --isolate)"
+                )
+    return ""
+
+
+def _drive_lockstep(
+    executor, master, show, check=lambda: None, guard=lambda: None, explain=lambda: ""
+) -> int:
     """Start the clock and spin until every tick is answered; ``check`` runs while a tick
-    is pending (e.g. that the node processes are alive). Returns the ticks answered."""
+    is pending (e.g. that the node processes are alive), ``guard`` on every spin (it
+    rate-limits itself), ``explain`` adds the likely cause to a stall. Returns the ticks
+    answered."""
     master.start()
     last, last_change = -1, time.monotonic()
     while not master.done:
         executor.spin_once(timeout_sec=0.1)
+        guard()
         if master.answered != last:
             last, last_change = master.answered, time.monotonic()
         else:
             check()
             if time.monotonic() - last_change > STALL_TIMEOUT:
-                raise RunError(f"lockstep stalled at tick {master.answered}")
+                raise RunError(f"lockstep stalled at tick {master.answered}{explain()}")
         show(master.sim_time)
     return master.answered
 
@@ -407,8 +469,12 @@ def run_processes(
             settle = time.monotonic() + 1.0  # let the nodes match each other too
             while time.monotonic() < settle:
                 executor.spin_once(timeout_sec=0.05)
+            guard = _DomainGuard(master, scenario, domain_id)
+            guard(force=True)
             t0 = time.monotonic()
-            ticks = _drive_lockstep(executor, master, show, lambda: _check_alive(procs))
+            ticks = _drive_lockstep(
+                executor, master, show, lambda: _check_alive(procs), guard=guard
+            )
         else:
             watcher = rclpy.create_node("etv_run_watch", context=ctx)
             executor.add_node(watcher)
@@ -425,9 +491,12 @@ def run_processes(
             settle = time.monotonic() + 1.0  # let the nodes match each other too
             while time.monotonic() < settle:
                 executor.spin_once(timeout_sec=0.05)
+            guard = _DomainGuard(watcher, scenario, domain_id)
+            guard(force=True)
             t0 = time.monotonic()
             while time.monotonic() - t0 < scenario.duration:
                 _check_alive(procs)
+                guard()
                 executor.spin_once(timeout_sec=0.05)
                 show(time.monotonic() - t0)
             ticks = int(scenario.duration * scenario.rate_hz)
@@ -571,7 +640,16 @@ def build_parser() -> argparse.ArgumentParser:
         "--domain-id",
         type=int,
         default=int(os.environ.get("ROS_DOMAIN_ID", "0") or 0),
-        help="ROS domain id (default $ROS_DOMAIN_ID or 0)",
+        help="ROS domain id (default $ROS_DOMAIN_ID or 0); the run stops if another "
+        "run publishes on it",
+    )
+    parser.add_argument(
+        "--isolate",
+        nargs="?",
+        const="1-100",
+        metavar="LO-HI",
+        help="run on a domain id no other run on this host holds (domain_coordinator), "
+        "from LO-HI (default 1-100); printed at start",
     )
     parser.add_argument("--no-plots", action="store_true", help="do not write PNG figures")
     parser.add_argument("--quiet", action="store_true", help="no progress line")
@@ -632,6 +710,7 @@ def main(argv: list[str] | None = None) -> int:
     if not 0 <= opts.domain_id <= 232:
         parser.error("--domain-id must be in 0..232")
     signal.signal(signal.SIGTERM, _interrupt)  # stop like Ctrl-C: close the bag
+    reservation = None
     try:
         scenario = load_scenario(opts.scenario).with_overrides(opts.duration, opts.seed)
         if opts.controller is not None:
@@ -641,15 +720,28 @@ def main(argv: list[str] | None = None) -> int:
             f"processes={opts.processes}, {scenario.duration:g} s, seed {scenario.seed}",
             file=sys.stderr,
         )
+        if opts.isolate is not None:
+            from etv_ros.domains import parse_range, reserve_domain
+
+            reservation = reserve_domain(parse_range(opts.isolate), os.getpid())
+            opts.domain_id = reservation.domain_id
+            print(
+                f"etv-run: isolated on ROS_DOMAIN_ID={opts.domain_id} "
+                f"(attach tools with ROS_DOMAIN_ID={opts.domain_id})",
+                file=sys.stderr,
+            )
         result = run(
             scenario, opts.mode, opts.processes, opts.out, opts.domain_id, progress=not opts.quiet
         )
     except KeyboardInterrupt:
         print("\netv-run: interrupted; the bag holds what was recorded until then", file=sys.stderr)
         return 130
-    except (ValueError, OSError, RunError) as exc:
+    except (ValueError, OSError, RuntimeError) as exc:  # RunError, no free domain
         print(f"etv-run: error: {exc}", file=sys.stderr)
         return 2
+    finally:
+        if reservation is not None:
+            reservation.release()
     print(
         f"bag: {result.bag}  ({result.ticks} ticks, {result.sim_time:.2f} s in "
         f"{result.wall_time:.2f} s wall, {result.speed:.2f} x real time)"

@@ -16,7 +16,8 @@ code  meaning
 16    the plant's watchdog opened the bridge (the command stopped after it had begun)
 32    samples lost: the recorder saw gaps in a topic, or a topic has fewer
       messages than the run had ticks (lockstep)
-64    the plant rejected commands from a publisher other than the controller
+64    the plant rejected commands from a publisher other than the controller, or a
+      topic has more messages than the run had ticks (another run's, lockstep)
 130   interrupted (Ctrl-C, SIGTERM)
 ====  ======================================================================
 """
@@ -70,6 +71,17 @@ def verdict(metrics: dict, expected: dict[str, int] | None = None) -> tuple[int,
         for t, n in (expected or {}).items()
         if metrics["messages"].get(t, {}).get("count", 0) < n
     }
+    extra = {
+        t: (metrics["messages"].get(t, {}).get("count", 0), n)
+        for t, n in (expected or {}).items()
+        if metrics["messages"].get(t, {}).get("count", 0) > n
+    }
+    if extra:
+        code |= INTRUDER
+        reasons.append(
+            "foreign messages recorded: "
+            + ", ".join(f"{t}: {got} for {n} ticks" for t, (got, n) in sorted(extra.items()))
+        )
     if lost or short:
         code |= LOST
         parts = [f"{t}: {n} lost" for t, n in sorted(lost.items())]

@@ -54,3 +54,9 @@ def test_foreign_commands_are_named():
 def test_watchdog_ticks_before_the_first_command_are_not_a_trip():
     m = _metrics({"/etv_plant": ("ok", {"watchdog_ticks": "40"})})
     assert verdict(m) == (0, [])
+
+
+def test_more_messages_than_ticks_are_foreign():
+    m = _metrics(counts={"/etv/angle": 1013})
+    code, reasons = verdict(m, {"/etv/angle": 1000})
+    assert code == 64 and reasons == ["foreign messages recorded: /etv/angle: 1013 for 1000 ticks"]

@@ -57,8 +57,8 @@ class Input:
     lag: int = 0
     default: float = 0.0
     required: bool = True
-    gate: Callable[[dict], bool] | None = None
-    """``gate(message_info)`` False drops the message before it is counted or queued
+    gate: Callable[[], bool] | None = None
+    """``gate()`` False drops the message before it is counted or queued
     (:class:`etv_ros.authority.CommandAuthority`)."""
 
 
@@ -169,8 +169,8 @@ class TickLoop:
         if inp.gate is None:
             return cb
 
-        def gated(msg: Float64, info) -> None:
-            if inp.gate(info):
+        def gated(msg: Float64) -> None:
+            if inp.gate():
                 cb(msg)
 
         return gated
