@@ -109,6 +109,29 @@ def test_each_fault_acts_in_its_window():
 # --- residual monitor and safe controller cores -------------------------------------------
 
 
+def test_residual_fault_heals_and_latches_for_good_on_the_third_confirmation():
+    m = ResidualMonitor(ResidualConfig(threshold=0.01, limit=5, heal_ticks=20), (0.0, 1.0))
+    for confirmation in (1, 2, 3):
+        for _ in range(5):
+            m.update(0.5, 0.7)
+        assert m.latched and m.confirmations == confirmation
+        for _ in range(19):
+            m.update(0.5, 0.5)
+            m.update(None, None)  # no new sample: neither counts nor heals
+        assert m.latched
+        m.update(0.5, 0.5)  # the 20th good tick in a row
+        assert m.latched == (confirmation == 3) and m.heals == min(confirmation, 2)
+    assert m.permanent
+    for _ in range(1000):
+        m.update(0.5, 0.5)
+    assert m.latched  # a recurring fault stays until restart
+    never = ResidualMonitor(ResidualConfig(limit=1, heal_ticks=0), (0.0, 1.0))
+    never.update(math.nan, None)
+    for _ in range(1000):
+        never.update(0.5, 0.5)
+    assert never.latched and never.heals == 0
+
+
 def test_residual_monitor_debounces_and_latches():
     m = ResidualMonitor(ResidualConfig(threshold=0.01, limit=5), (0.0, 1.0))
     for _ in range(100):  # isolated bad ticks never latch
@@ -121,7 +144,7 @@ def test_residual_monitor_debounces_and_latches():
     assert m.update(0.5, 0.7) and m.latched  # 5 bad ticks in a row
     for _ in range(50):
         m.update(0.5, 0.5)
-    assert m.latched  # latched until restart
+    assert m.latched  # confirmed: not healed by 50 good ticks
     m2 = ResidualMonitor(ResidualConfig(limit=2), (0.0, 1.0))
     m2.update(math.nan, 0.5)
     m2.update(None, 0.5)  # no new sample (realtime): not judged
@@ -188,30 +211,43 @@ def _first(mask, dt=DT):
 
 
 @pytest.mark.parametrize(
-    "name, duration, detect_window",
+    "name, duration, detect_window, heals",
     [
-        ("faults-sensor-stuck", 3.5, (2.5, 2.7)),  # seen once the plate is told to close
-        ("faults-noise-burst", 2.7, (1.0, 1.2)),
-        ("faults-dropout", 2.7, (1.0, 1.1)),
-        ("faults-actuator-loss", 2.7, (1.0, 1.2)),
-        ("faults-sensor-offset", 3.5, (2.5, 2.8)),  # not before the plate rests on its stop
+        ("faults-sensor-stuck", 4.5, (2.5, 2.7), False),  # seen once the plate is told to close
+        ("faults-noise-burst", 2.7, (1.0, 1.2), True),
+        ("faults-dropout", 2.7, (1.0, 1.1), True),
+        ("faults-actuator-loss", 2.7, (1.0, 1.2), True),
+        ("faults-sensor-offset", 4.5, (2.5, 2.8), False),  # not before the plate rests on a stop
     ],
 )
-def test_fault_scenarios_on_the_cores(gains, name, duration, detect_window):
+def test_fault_scenarios_on_the_cores(gains, name, duration, detect_window, heals):
     scenario = load_scenario(name).with_overrides(duration=duration)
     sig = simulate(scenario, gains)
     t = sig["t"]
-    detected = _first(np.isnan(sig[contract.ESTIMATE_ANGLE]))
+    withheld = np.isnan(sig[contract.ESTIMATE_ANGLE])
+    detected = _first(withheld)
     assert detected is not None and detect_window[0] <= detected <= detect_window[1], detected
     # no false alarm before the fault, and the fault really acted
     assert np.all(np.isfinite(sig[contract.ESTIMATE_ANGLE][t < 1.0]))
     fallback = _first((t > detected) & (sig[contract.VOLTAGE] == 0.0))
     assert fallback is not None and fallback - detected <= 0.012  # 10 ticks, then 0 V
-    assert np.all(sig[contract.VOLTAGE][t >= fallback] == 0.0)  # stays safe
+    healed = _first((t > detected) & ~withheld)  # the first confirmation's end
+    assert healed is not None and healed - detected >= 0.5  # 500 good ticks at least
+    episode = (t >= fallback) & (t < healed)
+    assert np.all(sig[contract.VOLTAGE][episode] == 0.0)  # safe until healed
     # the bridge opens one tick after the fallback: the current free-wheels to zero within
     # a millisecond and stays there (the diodes block the back-EMF)
-    assert np.all(sig[contract.TRUTH_CURRENT][t >= fallback + 0.003] == 0.0)
-    assert sig[contract.TRUTH_ANGLE][-1] == pytest.approx(THETA0, abs=2e-3)  # limp-home
+    assert np.all(sig[contract.TRUTH_CURRENT][episode & (t >= fallback + 0.003)] == 0.0)
+    confirmations = int(np.sum(np.diff(withheld.astype(int)) == 1))
+    if heals:  # the cause has gone: one confirmation, healed, tracking again
+        assert confirmations == 1 and not withheld[-1]
+        ref, truth = sig[contract.REFERENCE], sig[contract.TRUTH_ANGLE]
+        assert abs(truth[-1] - ref[-1]) < 5e-3
+    else:  # a broken sensor: confirmed again after each heal, latched at the third
+        assert confirmations == 3 and withheld[-1]
+        last = _first(withheld & (t > t[-1] - 0.5))
+        assert np.all(withheld[t >= last])
+        assert sig[contract.TRUTH_ANGLE][-1] == pytest.approx(THETA0, abs=2e-3)  # limp-home
     for topic in contract.TRUTH_TOPICS:
         assert np.all(np.isfinite(sig[topic])), topic
     y, truth = sig[contract.ANGLE], sig[contract.TRUTH_ANGLE]
@@ -225,6 +261,20 @@ def test_fault_scenarios_on_the_cores(gains, name, duration, detect_window):
         assert np.median((y - truth)[(t > 1.0) & (t < 2.4)]) == pytest.approx(0.1, abs=1e-3)
     if name == "faults-sensor-stuck":
         assert np.ptp(y[t >= 1.0]) == 0.0
+
+
+def test_one_second_of_nan_angles_heals(gains):
+    import dataclasses
+
+    scenario = load_scenario("faults-dropout").with_overrides(duration=3.5)
+    plant = {**scenario.sections["plant"], "fault.dropout_duration": 1.0}
+    scenario = dataclasses.replace(scenario, sections={**scenario.sections, "plant": plant})
+    sig = simulate(scenario, gains)
+    t, withheld = sig["t"], np.isnan(sig[contract.ESTIMATE_ANGLE])
+    assert np.all(np.isnan(sig[contract.ANGLE][(t >= 1.0) & (t < 2.0)]))
+    assert withheld[t == 1.5].all() and not withheld[t >= 2.7].any()  # healed, no restart
+    ref, truth = sig[contract.REFERENCE], sig[contract.TRUTH_ANGLE]
+    assert abs(truth[-1] - ref[-1]) < 5e-3  # tracking again
 
 
 def test_healthy_paper_run_raises_no_fault(gains):
@@ -416,6 +466,7 @@ def test_controller_killed_watchdog_limp_home_then_recovers(
         )
         assert "watchdog" in watch.diag["/etv_plant"].message
         proc = _spawn("etv-controller", domain_id, gains_file)  # restarted
+        # followed once the killed one's DDS lease has expired (up to 20 s): command authority
         assert spin_until(ex, _near(watch, TARGET, 0.01), 60), watch.angle()
         assert not obs.observer.latched  # the observer took the 0 V into account
         assert obs.health.counters.get("command_timeout_ticks", 0) > 0

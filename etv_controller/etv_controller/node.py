@@ -142,10 +142,15 @@ class ControllerNode(Node):
         c["recoveries"] = safe.recoveries
         if safe.fallback:
             if not was_fallback:
+                timeout = self._estimate_age * self.period > self._input_timeout
+                cause = (
+                    f"communication timeout (no estimate for {self._estimate_age} ticks)"
+                    if timeout
+                    else f"no valid input for {safe.fallback_ticks} ticks"
+                )
                 self.health.set(
                     ERROR,
-                    f"fallback at tick {tick}: no valid input for "
-                    f"{safe.fallback_ticks} ticks, power stage off, 0 V (limp-home)",
+                    f"fallback at tick {tick}: {cause}, power stage off, 0 V (limp-home)",
                 )
                 self.get_logger().error(self.health.message)
                 self.health.publish()

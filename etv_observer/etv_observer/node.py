@@ -11,12 +11,16 @@ non-finite, a command beyond the supply is clamped to it (counted).
 Sensor-fault detection (:mod:`etv_observer.residual`, ``residual.*``
 parameters): the residual of the measured angle against the a-priori
 prediction, debounced by an up/down counter; once confirmed, the fault is
-latched, reported as ERROR on ``/diagnostics`` with the counters, and the
-estimates are published as NaN so the controller falls back to its safe
-command. ``/etv/power_stage`` (lag one tick, as the command) tells it when the
-bridge is off (no current: the model sees the back-EMF as the command) or braking
+reported as ERROR on ``/diagnostics`` with the counters and the estimates are
+published as NaN so the controller falls back to its safe command; it heals after
+``residual.heal_ticks`` good ticks (WARN), and the ``residual.max_confirmations``-th
+confirmation latches it until restart. ``/etv/power_stage`` (lag one tick, as the
+command) tells it when the bridge is off (no current: the model sees the back-EMF
+as the command) or braking
 (0 V). In realtime a command older than ``command_timeout`` is taken as the
-bridge off, which is what the plant's watchdog does. ``strategy`` (read-only) is
+bridge off, which is what the plant's watchdog does. The commands pass the same
+command authority as the plant's (:mod:`etv_ros.authority`), so the observer models
+the commands the plant follows, not an intruder's. ``strategy`` (read-only) is
 ``nuio`` (default) or
 ``switched-uio``: the switched-system baseline's per-mode UIO, designed at
 start-up for ``params``, on the same topics.
@@ -34,6 +38,7 @@ from etv_core import contract
 from etv_design.synthesis import loop_gains
 from etv_observer.residual import MonitoredObserver, ResidualConfig
 from etv_observer.strategies import OBSERVER_STRATEGIES, make_observer
+from etv_ros.authority import CommandAuthority
 from etv_ros.diagnostics import ERROR, OK, WARN, Health
 from etv_ros.loop import Input, TickLoop, declare_loop_params, loop_overrides
 from etv_ros.node_gains import gains_from_node
@@ -48,6 +53,12 @@ RESIDUAL_SPECS = {
     "decrement": Spec("counter step per good tick", 0, 1000000, True),
     "range_margin": Spec(
         "angles beyond the plate's travel by more than this are invalid [rad]", 1e-6, 10.0, True
+    ),
+    "heal_ticks": Spec(
+        "good ticks in a row that heal a confirmed fault, 0 = never", 0, 10**9, True
+    ),
+    "max_confirmations": Spec(
+        "the confirmation that latches the fault until restart", 1, 1000000, True
     ),
 }
 
@@ -110,9 +121,23 @@ class ObserverNode(Node):
                 read_only=True,
             ),
         )
-        inputs = [Input(contract.ANGLE, lag=0), Input(contract.VOLTAGE, lag=1)]
+        # the plant's command authority, so that this node sees the commands the plant follows
+        self.authority = {
+            t: CommandAuthority(self, t) for t in (contract.VOLTAGE, contract.POWER_STAGE)
+        }
+        inputs = [
+            Input(contract.ANGLE, lag=0),
+            Input(contract.VOLTAGE, lag=1, gate=self.authority[contract.VOLTAGE].accept),
+        ]
         if self.get_parameter("power_stage_input").value:
-            inputs.append(Input(contract.POWER_STAGE, lag=1, default=contract.POWER_STAGE_DRIVE))
+            inputs.append(
+                Input(
+                    contract.POWER_STAGE,
+                    lag=1,
+                    default=contract.POWER_STAGE_DRIVE,
+                    gate=self.authority[contract.POWER_STAGE].accept,
+                )
+            )
         self.loop = TickLoop(self, self._step, inputs, self.period, lockstep)
         self.health.watch(self.loop)
 
@@ -145,6 +170,9 @@ class ObserverNode(Node):
         c["rejected_inputs"] = obs.rejected
         c["clamped_commands"] = obs.clamped
         c["sensor_fault"] = int(m.latched)
+        c["residual.confirmations"] = m.confirmations
+        c["residual.heals"] = m.heals
+        c["residual.permanent"] = int(m.permanent)
         c["residual.counter"] = m.counter
         c["residual.bad_ticks"] = m.bad_ticks
         c["residual.non_finite"] = m.non_finite
@@ -160,10 +188,23 @@ class ObserverNode(Node):
                     f"at {m.config.limit} ({m.bad_ticks} bad ticks: residual "
                     f"beyond {m.config.threshold:g} rad, {m.non_finite} "
                     f"non-finite, {m.out_of_range} out-of-range angles); "
-                    "estimates withheld (NaN)",
+                    + (
+                        "latched until restart (confirmation "
+                        f"{m.confirmations} of {m.config.max_confirmations})"
+                        if m.permanent
+                        else f"estimates withheld (NaN) until {m.config.heal_ticks} good ticks"
+                    ),
                 )
                 self.get_logger().error(self.health.message)
                 self.health.publish()
+        elif was_latched:
+            self.health.set(
+                WARN,
+                f"sensor fault healed at tick {tick} after {m.config.heal_ticks} good ticks "
+                f"(confirmation {m.confirmations} of {m.config.max_confirmations})",
+            )
+            self.get_logger().warning(self.health.message)
+            self.health.publish()
         elif obs.rejected != before:
             self.health.set(WARN, "non-finite or out-of-range inputs rejected; estimate held")
         elif self.health.level != OK and tick % 1000 == 0:

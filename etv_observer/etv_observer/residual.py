@@ -20,9 +20,15 @@ A tick is *bad* when ``|r| > threshold``, when the angle is not finite (sensor
 dropout) or outside the plate's travel widened by ``range_margin`` (range
 check). An up/down counter (an ECU
 debounce counter) adds ``increment`` per bad tick and takes ``decrement`` per
-good one, never below 0; the fault latches once it reaches ``limit`` and stays
-latched (until the observer restarts, as a production ECU keeps a confirmed
-fault until the next ignition cycle).
+good one, never below 0; the fault is confirmed (``latched``: estimates withheld)
+once it reaches ``limit``. A confirmed fault whose cause has gone heals after
+``heal_ticks`` judged good ticks in a row (a dropout, a noise burst, a false alarm
+under load: the estimates come back and the controller resumes); the
+``max_confirmations``-th confirmation in one run latches it until restart
+(``permanent``), as a production ECU keeps a recurring fault for the driving cycle,
+so a sensor that is really broken does not make the loop cycle between fault and
+control. A tick with no new sample, or one judged only irregularly (realtime
+timing), is a communication matter, not the sensor's: it neither counts nor heals.
 
 What it sees: a stuck sensor as soon as the plate is commanded to move (the
 predicted motion does not appear), a noise burst above the threshold, a
@@ -52,6 +58,8 @@ class ResidualConfig:
     increment: int = 1  # counter step per bad tick
     decrement: int = 1  # counter step per good tick
     range_margin: float = 0.1  # accepted angles: [theta_min - margin, theta_max + margin] [rad]
+    heal_ticks: int = 500  # good ticks in a row that heal a confirmed fault, 0 = never heal
+    max_confirmations: int = 3  # the confirmation that latches the fault until restart
 
     def __post_init__(self):
         if not isinstance(self.enabled, bool):
@@ -65,17 +73,11 @@ class ResidualConfig:
                 or v <= 0.0
             ):
                 raise ParameterError(f"residual.{name} must be a finite number > 0, got {v!r}")
-        for name in ("limit", "increment", "decrement"):
+        for name in ("limit", "increment", "decrement", "heal_ticks", "max_confirmations"):
             v = getattr(self, name)
-            if (
-                isinstance(v, bool)
-                or not isinstance(v, int)
-                or v < (1 if name != "decrement" else 0)
-            ):
-                raise ParameterError(
-                    f"residual.{name} must be an integer >= "
-                    f"{1 if name != 'decrement' else 0}, got {v!r}"
-                )
+            least = 0 if name in ("decrement", "heal_ticks") else 1
+            if isinstance(v, bool) or not isinstance(v, int) or v < least:
+                raise ParameterError(f"residual.{name} must be an integer >= {least}, got {v!r}")
 
 
 def predicted_angle(x_hat, dt: float, samples: int = 1) -> float:
@@ -84,7 +86,8 @@ def predicted_angle(x_hat, dt: float, samples: int = 1) -> float:
 
 
 class ResidualMonitor:
-    """Up/down debounce counter on the residual; ``latched`` once a sensor fault is confirmed."""
+    """Up/down debounce counter on the residual; ``latched`` while a sensor fault is
+    confirmed (until it heals, or for good once ``permanent``)."""
 
     def __init__(
         self,
@@ -96,7 +99,11 @@ class ResidualMonitor:
         self.angle_range = (lo - config.range_margin, hi + config.range_margin)
         self.counter = 0
         self.latched = False
-        self.latched_tick: int | None = None
+        self.latched_tick: int | None = None  # the latest confirmation
+        self.confirmations = 0
+        self.heals = 0
+        self.permanent = False
+        self._good_run = 0  # judged good ticks in a row while confirmed
         self.bad_ticks = 0  # every bad tick so far
         self.out_of_range = 0  # angles outside the plate's travel
         self.non_finite = 0  # NaN / inf angles (dropout)
@@ -132,11 +139,23 @@ class ResidualMonitor:
         if bad:
             self.bad_ticks += 1
             self.counter = min(self.counter + self.config.increment, self.config.limit)
+            self._good_run = 0
         else:
             self.counter = max(0, self.counter - self.config.decrement)
+            self._good_run += 1
         if not self.latched and self.counter >= self.config.limit:
-            self.latched = True
+            self.latched, self._good_run = True, 0
             self.latched_tick = self._ticks - 1
+            self.confirmations += 1
+            self.permanent = self.confirmations >= self.config.max_confirmations
+        elif (
+            self.latched
+            and not self.permanent
+            and self.config.heal_ticks
+            and self._good_run >= self.config.heal_ticks
+        ):
+            self.latched, self.counter = False, 0
+            self.heals += 1
         return self.latched
 
 

@@ -7,9 +7,13 @@ build) gives a subscription callback a message info without the publisher's gid
 EventsExecutor delivers no message info at all (a callback that asks for it fails
 with ``SystemError: null argument to internal routine``). What is there is the
 graph: every publisher's node name and gid. :class:`CommandAuthority` locks onto
-one publisher, the only one on the topic when the first message arrives, or the
-node named by ``source`` (``/namespace/name``), and accepts messages only while
-that owner is the topic's only publisher. While any other publisher is on the topic
+one publisher, the only one on the topic when the first message arrives (and the
+node named by ``source``, ``/namespace/name``, if given), and accepts messages only
+while that owner is the topic's only publisher. An owner that has left the graph
+is replaced by the next publisher alone on the topic (a restarted controller; a
+process killed with SIGKILL leaves the graph only when its DDS lease expires, up
+to 20 s with Fast DDS's defaults, and until then the two are a contest). While any
+other publisher is on the topic
 every message is rejected and counted (``rejected``) and the others are named
 (``intruders``): the commands cannot be told apart, so none is followed and the
 plant's watchdog opens the bridge, the safe state. Once the intruder has gone, the
@@ -53,12 +57,15 @@ class CommandAuthority:
             return
         self._count = n
         infos = self._node.get_publishers_info_by_topic(self.topic)
+        if self._owner_gid not in {tuple(i.endpoint_gid) for i in infos}:
+            self._owner_gid = None  # gone (or none yet): a new sole publisher may take over
         if self._owner_gid is None:
-            named = [
-                i for i in infos if f"{i.node_namespace.rstrip('/')}/{i.node_name}" == self.source
+            mine = [
+                i
+                for i in infos
+                if not self.source or f"{i.node_namespace.rstrip('/')}/{i.node_name}" == self.source
             ]
-            mine = named if self.source else infos
-            if len(mine) == 1:
+            if len(infos) == 1 and len(mine) == 1:
                 self._owner_gid, self.owner = tuple(mine[0].endpoint_gid), publisher_name(mine[0])
         others = [publisher_name(i) for i in infos if tuple(i.endpoint_gid) != self._owner_gid]
         self.intruders += [name for name in others if name not in self.intruders]
