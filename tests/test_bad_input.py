@@ -125,6 +125,7 @@ TICKS = 101  # diagnostics are published every 100 ticks: tick 100 reports the c
 
 
 NO_STAGE = [Parameter("power_stage_input", value=False)]  # a driver with a voltage only
+NO_MONITOR = [Parameter("monitor.enabled", value=False)]  # a driver without the two sensors
 
 
 def test_plant_voltage(ros_context):
@@ -196,7 +197,7 @@ def test_controller_inputs_hold_then_fall_back_then_recover(ros_context, gains_f
     ctrl = ControllerNode(
         context=ros_context,
         lockstep=True,
-        parameter_overrides=[Parameter("gains_file", value=str(gains_file))],
+        parameter_overrides=[Parameter("gains_file", value=str(gains_file))] + NO_MONITOR,
     )
     inputs = [contract.ESTIMATE_ANGLE, contract.ESTIMATE_VELOCITY, contract.REFERENCE]
     driver, ex = _setup(ros_context, ctrl, inputs, [contract.VOLTAGE])
@@ -261,7 +262,10 @@ def test_bursts_are_counted_and_the_latest_value_used(ros_context, gains_file, n
         )
     elif node_kind == "observer":
         node = ObserverNode(
-            context=ros_context, lockstep=False, rate_hz=SLOW, parameter_overrides=gains
+            context=ros_context,
+            lockstep=False,
+            rate_hz=SLOW,
+            parameter_overrides=gains + NO_MONITOR,
         )
         topic, inputs, outputs = (
             contract.ANGLE,
@@ -270,7 +274,10 @@ def test_bursts_are_counted_and_the_latest_value_used(ros_context, gains_file, n
         )
     else:
         node = ControllerNode(
-            context=ros_context, lockstep=False, rate_hz=SLOW, parameter_overrides=gains
+            context=ros_context,
+            lockstep=False,
+            rate_hz=SLOW,
+            parameter_overrides=gains + NO_MONITOR,
         )
         topic, inputs, outputs = (
             contract.ESTIMATE_ANGLE,
@@ -350,7 +357,7 @@ def test_bad_runtime_parameter_values_are_refused(ros_context, gains_file):
     ctrl = ControllerNode(
         context=ros_context,
         lockstep=True,
-        parameter_overrides=[Parameter("gains_file", value=str(gains_file))],
+        parameter_overrides=[Parameter("gains_file", value=str(gains_file))] + NO_MONITOR,
     )
     ki = ctrl.controller.config.ki
     for bad in (
@@ -380,7 +387,8 @@ def test_pid_strategy_rejects_a_bad_measured_angle(ros_context, gains_file):
         parameter_overrides=[
             Parameter("gains_file", value=str(gains_file)),
             Parameter("strategy", value="pid"),
-        ],
+        ]
+        + NO_MONITOR,
     )
     inputs = [
         contract.ESTIMATE_ANGLE,

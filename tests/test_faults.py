@@ -210,6 +210,14 @@ def _first(mask, dt=DT):
     return idx[0] * dt if idx.size else None
 
 
+def _without_monitor(scenario):
+    """The observer's detection alone: the level-2 monitor off."""
+    import dataclasses
+
+    controller = {**scenario.sections.get("controller", {}), "monitor.enabled": False}
+    return dataclasses.replace(scenario, sections={**scenario.sections, "controller": controller})
+
+
 @pytest.mark.parametrize(
     "name, duration, detect_window, heals",
     [
@@ -221,7 +229,7 @@ def _first(mask, dt=DT):
     ],
 )
 def test_fault_scenarios_on_the_cores(gains, name, duration, detect_window, heals):
-    scenario = load_scenario(name).with_overrides(duration=duration)
+    scenario = _without_monitor(load_scenario(name).with_overrides(duration=duration))
     sig = simulate(scenario, gains)
     t = sig["t"]
     withheld = np.isnan(sig[contract.ESTIMATE_ANGLE])
@@ -541,3 +549,58 @@ def test_observer_follows_the_open_bridge(gains):
     assert angles[-1] == pytest.approx(1.5, abs=0.01)  # tracking again
     obs, _, _ = run(told=False)
     assert obs.latched
+
+
+# --- the level-2 monitor on the two sensors ------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "name, fault, onset",
+    [
+        ("faults-sensor-disagreement", "sensor_disagreement", 1.0),
+        ("faults-jam", "jam", 3.0),
+        ("faults-runaway", "runaway", 3.0),
+    ],
+)
+def test_level2_monitor_cuts_the_power_stage_within_250_ms(gains, name, fault, onset):
+    import dataclasses
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(
+        "bench_faults", Path(__file__).parents[1] / "benchmarks" / "bench_faults.py"
+    )
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    scenario, _ = bench.case(fault)  # the observer's residual check off: level 2 alone
+    sig = simulate(scenario, gains)
+    t = sig["t"]
+    reaction = bench.reaction(sig, onset)
+    assert reaction is not None and 0.0 < reaction <= 0.25, reaction
+    assert bench.named_fault(sig, gains) == fault
+    off = t >= onset + reaction + 2 * DT  # the bridge opened one tick after the request
+    assert np.all(sig[contract.POWER_STAGE_STATUS][off] == contract.POWER_STAGE_OFF)
+    assert np.all(sig[contract.POWER_STAGE][t < onset] == contract.POWER_STAGE_DRIVE)
+    assert sig[contract.TRUTH_ANGLE][-1] == pytest.approx(THETA0, abs=2e-3)  # limp-home
+    # the other sensor agrees with /etv/angle (the fused value) while the pair is healthy
+    y1, y2 = sig[contract.SENSOR_1], sig[contract.SENSOR_2]
+    np.testing.assert_array_equal(y1, sig[contract.ANGLE])
+    healthy = t < min(onset, 1.0)
+    assert np.max(np.abs(y1 + y2 - (-0.05 + 1.65))[healthy]) < 2e-3
+    # with the scenario as shipped (observer on too) the run still ends safe
+    shipped = simulate(dataclasses.replace(scenario, sections=load_scenario(name).sections), gains)
+    assert shipped[contract.TRUTH_ANGLE][-1] == pytest.approx(THETA0, abs=2e-3)
+
+
+def test_level2_monitor_fault_through_lockstep_nodes_bit_for_bit(tmp_path):
+    from etv_bringup.run import run
+
+    scenario = load_scenario("faults-runaway").with_overrides(duration=3.3)
+    result = run(scenario, out=tmp_path / "bag", domain_id=next_domain_id(), progress=False)
+    bag = read_bag(result.bag)
+    cores = simulate(scenario, load_gains(result.bag / "gains.yaml"))
+    for topic in contract.DATA_TOPICS + contract.SAFETY_TOPICS:
+        assert bag.topics[topic].count == 3300, topic
+        np.testing.assert_array_equal(bag.topics[topic].values, cores[topic], err_msg=topic)
+    last = {s.name: s for msg in bag.topics[contract.DIAGNOSTICS].messages for s in msg.status}
+    ctrl = last["/etv_controller"]
+    assert _level(ctrl) == 2 and "level-2 monitor: runaway confirmed" in ctrl.message

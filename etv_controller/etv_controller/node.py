@@ -18,6 +18,13 @@ ERROR, until valid inputs return. The observer publishes NaN estimates once it
 has confirmed a sensor fault, so that fault lands here. In realtime an estimate
 older than ``input_timeout`` counts as invalid (observer gone); a stale
 reference is held (it is a set-point).
+
+Level-2 monitor (:mod:`etv_controller.monitor`, ``monitor.*`` parameters): this node
+also runs the function monitor on ``/etv/sensor_1``, ``/etv/sensor_2``, the demand
+and the bridge's status (``/etv/power_stage/status``: jam and runaway are judged only
+while the bridge drives); a confirmed sensor disagreement, jam or runaway switches
+the power stage off
+until restart and reports ERROR naming the fault.
 """
 
 from __future__ import annotations
@@ -29,7 +36,8 @@ from rclpy.node import Node
 from std_msgs.msg import Float64
 
 from etv_controller import strategies
-from etv_controller.fallback import SafeController
+from etv_controller.fallback import SAFE_VOLTAGE, SafeController
+from etv_controller.monitor import Level2Monitor, MonitorConfig
 from etv_controller.pdc import STRATEGIES, ControllerConfig
 from etv_core import contract
 from etv_design.synthesis import loop_gains
@@ -45,6 +53,16 @@ SPECS = {
     "integral_zone": Spec("|y_d - x_hat_1| below which the integrator runs [rad]", 0.0, 3.2),
     "v_supply": Spec("command saturation [V]", 0.1, 100.0),
     "fallback_ticks": Spec("consecutive rejected ticks before the safe 0 V command", 1, 1000000),
+}
+MONITOR_SPECS = {
+    "enabled": Spec("level-2 monitor on (subscribes the two sensors)", read_only=True),
+    "disagreement": Spec("sensor 1 vs mirrored sensor 2 threshold [rad]", 1e-6, 10.0, True),
+    "disagreement_time": Spec("disagreement debounce [s]", 1e-6, 10.0, True),
+    "jam_error": Spec("position error threshold of the jam check [rad]", 1e-6, 10.0, True),
+    "jam_time": Spec("jam debounce [s]", 1e-6, 10.0, True),
+    "runaway_error": Spec("position error threshold of the runaway check [rad]", 1e-6, 10.0, True),
+    "runaway_speed": Spec("speed away from (or towards) the demand [rad/s]", 1e-6, 1e4, True),
+    "runaway_time": Spec("runaway debounce [s]", 1e-6, 10.0, True),
 }
 
 
@@ -70,6 +88,12 @@ class ControllerNode(Node):
             self._params.value, gains, self.get_parameter("params").value
         )
         self.safe = SafeController(self.controller, self._params.value.fallback_ticks)
+        plate = gains.reduced_params()
+        self.monitor = Level2Monitor(
+            DataclassParams(self, MonitorConfig(), MONITOR_SPECS, prefix="monitor.").value,
+            plate.theta_min,
+            plate.theta_max,
+        )
         self.declare_parameter(
             "input_timeout",
             0.05,
@@ -89,6 +113,12 @@ class ControllerNode(Node):
             if strategies.uses_measured_angle(self._params.value.strategy)
             else []
         )
+        if self.monitor.config.enabled:
+            extra += [
+                Input(contract.SENSOR_1),
+                Input(contract.SENSOR_2),
+                Input(contract.POWER_STAGE_STATUS, default=contract.POWER_STAGE_DRIVE),
+            ]
         self.loop = TickLoop(
             self,
             self._step,
@@ -127,20 +157,40 @@ class ControllerNode(Node):
                 x_hat = (math.nan, math.nan)  # the observer is gone
                 self.health.count("stale_estimate_ticks")
         before, was_fallback = safe.rejected, safe.fallback
-        u = safe.update(
-            self.period if tick > 0 else 0.0,
-            x_hat,
-            inputs.get(contract.ANGLE, 0.0),
-            inputs[contract.REFERENCE],
-        )
-        self._stage_pub.publish(Float64(data=safe.power_stage))
+        dt = self.period if tick > 0 else 0.0
+        monitor, was_fault = self.monitor, self.monitor.fault
+        if monitor.config.enabled and (
+            loop.lockstep or (loop.received[contract.SENSOR_1] and loop.received[contract.SENSOR_2])
+        ):
+            monitor.update(
+                dt,
+                inputs[contract.SENSOR_1],
+                inputs[contract.SENSOR_2],
+                inputs[contract.REFERENCE],
+                inputs[contract.POWER_STAGE_STATUS] == contract.POWER_STAGE_DRIVE,
+            )
+        u = safe.update(dt, x_hat, inputs.get(contract.ANGLE, 0.0), inputs[contract.REFERENCE])
+        stage = contract.POWER_STAGE_OFF if monitor.fault else safe.power_stage
+        if monitor.fault:
+            u = SAFE_VOLTAGE
+        self._stage_pub.publish(Float64(data=stage))
         self._pub.publish(Float64(data=u))
         c = self.health.counters
         c["rejected_inputs"] = safe.rejected
         c["fallbacks"] = safe.fallbacks
         c["fallback_ticks"] = safe.fallback_ticks_total
         c["recoveries"] = safe.recoveries
-        if safe.fallback:
+        c["monitor.fault"] = int(monitor.fault is not None)
+        if monitor.fault:
+            if not was_fault:
+                self.health.set(
+                    ERROR,
+                    f"level-2 monitor: {monitor.fault} confirmed at tick {tick}; "
+                    "power stage off until restart (limp-home)",
+                )
+                self.get_logger().error(self.health.message)
+                self.health.publish()
+        elif safe.fallback:
             if not was_fallback:
                 timeout = self._estimate_age * self.period > self._input_timeout
                 cause = (
@@ -172,7 +222,8 @@ def main(argv=None) -> int:
     return node_main(
         "etv-controller",
         __doc__,
-        ["gains_file", "params", *SPECS, "lockstep", "rate_hz"],
+        ["gains_file", "params", *SPECS, *("monitor." + k for k in MONITOR_SPECS)]
+        + ["lockstep", "rate_hz"],
         ControllerNode,
         argv,
     )

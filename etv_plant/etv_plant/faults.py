@@ -22,6 +22,12 @@ on the pure cores.
   open motor line, a bridge in its safe state). The truth topic
   ``/etv/truth/voltage_applied`` shows the 0 V; the command topic does not.
 
+* ``sensor2_offset_time`` / ``sensor2_offset_value``: from then on ``value`` rad is
+  added to the second sensor's reading (``/etv/angle/sensor_2``): the pair disagrees.
+* ``drive_short_time`` / ``_duration`` / ``_value``: the bridge applies ``value`` V
+  whatever the command (a shorted driver stage; what an intruder's command would do):
+  the plate runs away from the demand.
+
 Windows are half-open ``[time, time + duration)``; a duration may be ``inf``.
 The sensor faults act on the sample of tick ``k`` (time ``k dt``); the
 actuator loss acts on the step from tick ``k - 1`` to ``k`` when it is active
@@ -37,7 +43,15 @@ import numpy as np
 
 from etv_core.errors import ParameterError
 
-FAULT_NAMES = ("sensor_stuck", "sensor_offset", "noise_burst", "dropout", "actuator_loss")
+FAULT_NAMES = (
+    "sensor_stuck",
+    "sensor_offset",
+    "noise_burst",
+    "dropout",
+    "actuator_loss",
+    "sensor2_offset",
+    "drive_short",
+)
 
 
 @dataclass(frozen=True)
@@ -54,6 +68,11 @@ class Faults:
     dropout_duration: float = 0.0  # s
     actuator_loss_time: float = -1.0
     actuator_loss_duration: float = 0.0  # s
+    sensor2_offset_time: float = -1.0
+    sensor2_offset_value: float = 0.0  # rad
+    drive_short_time: float = -1.0
+    drive_short_duration: float = 0.0  # s
+    drive_short_value: float = 0.0  # V
     seed: int = 3  # noise-burst generator
 
     def __post_init__(self):
@@ -71,13 +90,13 @@ class Faults:
             "noise_burst_std",
             "dropout_duration",
             "actuator_loss_duration",
+            "drive_short_duration",
         ):
             if getattr(self, name) < 0.0:
                 raise ParameterError(f"fault.{name} must be >= 0, got {getattr(self, name)!r}")
-        if not math.isfinite(self.sensor_offset_value):
-            raise ParameterError(
-                f"fault.sensor_offset_value must be finite, got {self.sensor_offset_value!r}"
-            )
+        for name in ("sensor_offset_value", "sensor2_offset_value", "drive_short_value"):
+            if not math.isfinite(getattr(self, name)):
+                raise ParameterError(f"fault.{name} must be finite, got {getattr(self, name)!r}")
         if not math.isfinite(self.noise_burst_std):
             raise ParameterError(
                 f"fault.noise_burst_std must be finite, got {self.noise_burst_std!r}"
@@ -88,7 +107,11 @@ class Faults:
             raise ParameterError(
                 "fault.sensor_offset_time is set but fault.sensor_offset_value is 0"
             )
-        for name in ("noise_burst", "dropout", "actuator_loss"):
+        if self.sensor2_offset_time >= 0.0 and self.sensor2_offset_value == 0.0:
+            raise ParameterError(
+                "fault.sensor2_offset_time is set but fault.sensor2_offset_value is 0"
+            )
+        for name in ("noise_burst", "dropout", "actuator_loss", "drive_short"):
             if getattr(self, name + "_time") >= 0.0 and getattr(self, name + "_duration") == 0.0:
                 raise ParameterError(f"fault.{name}_time is set but fault.{name}_duration is 0")
 
@@ -123,10 +146,22 @@ class FaultInjector:
 
     def voltage(self, t_command: float, u: float) -> float:
         """The voltage the bridge applies for a command issued at ``t_command``."""
+        f = self.faults
         if self.actuator_lost(t_command):
             self.ticks["actuator_loss"] += 1
             return 0.0
+        if _window(f.drive_short_time, f.drive_short_duration, t_command):
+            self.ticks["drive_short"] += 1
+            return f.drive_short_value
         return u
+
+    def measure2(self, t: float, y2: float) -> float:
+        """The second sensor's reading at time ``t`` for its healthy reading ``y2``."""
+        f = self.faults
+        if _on(f.sensor2_offset_time) and t >= f.sensor2_offset_time - 1e-9:
+            self.ticks["sensor2_offset"] += 1
+            return y2 + f.sensor2_offset_value
+        return y2
 
     def measure(self, t: float, y: float) -> float:
         """The angle the sensor reports at time ``t`` for the healthy reading ``y``."""

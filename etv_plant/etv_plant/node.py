@@ -35,7 +35,8 @@ from etv_core import contract
 from etv_core.parameters import PhysicalParams
 from etv_plant.faults import FaultInjector, Faults
 from etv_plant.plant import Disturbances, Sensor, ThrottlePlant
-from etv_plant.power_stage import DRIVE, OFF, state_of
+from etv_plant.power_stage import CODE_OF, DRIVE, OFF, state_of
+from etv_plant.sensors import SecondSensor, SecondSensorReader
 from etv_ros.authority import CommandAuthority
 from etv_ros.diagnostics import ERROR, OK, WARN, Health
 from etv_ros.loop import Input, TickLoop, declare_loop_params, loop_overrides
@@ -75,6 +76,13 @@ SENSOR_SPECS = {
     "seed": Spec("seed of the sensor noise", read_only=True),
 }
 
+SENSOR2_SPECS = {
+    "noise_std": Spec("sensor 2 noise std [rad]", 0.0, 1.0, True),
+    "resolution": Spec("sensor 2 resolution [rad], 0 = ideal", 0.0, 1.0, True),
+    "offset": Spec("sensor 2 offset [rad]", -1.0, 1.0, True),
+    "seed": Spec("seed of the sensor 2 noise", read_only=True),
+}
+
 FAULT_SPECS = {
     "sensor_stuck_time": Spec(
         "angle sensor stuck from this time on [s], < 0 = off", read_only=True
@@ -92,6 +100,13 @@ FAULT_SPECS = {
         "start of an actuator loss (0 V applied) [s], < 0 = off", read_only=True
     ),
     "actuator_loss_duration": Spec("actuator loss duration [s]", read_only=True),
+    "sensor2_offset_time": Spec("sensor 2 offset from this time on [s], < 0 = off", read_only=True),
+    "sensor2_offset_value": Spec("sensor 2 offset [rad]", read_only=True),
+    "drive_short_time": Spec(
+        "start of a shorted driver (fixed voltage applied) [s], < 0 = off", read_only=True
+    ),
+    "drive_short_duration": Spec("shorted driver duration [s]", read_only=True),
+    "drive_short_value": Spec("voltage the shorted driver applies [V]", read_only=True),
     "seed": Spec("seed of the noise burst", read_only=True),
 }
 
@@ -129,6 +144,10 @@ class PlantNode(Node):
         self.sensor = DataclassParams(
             self, sensor or Sensor(), SENSOR_SPECS, prefix="sensor."
         ).value
+        self.sensor2 = DataclassParams(self, SecondSensor(), SENSOR2_SPECS, prefix="sensor2.").value
+        self._sensor2 = SecondSensorReader(
+            self.sensor2, self.physical.theta_min, self.physical.theta_max
+        )
         self.faults = DataclassParams(self, faults or Faults(), FAULT_SPECS, prefix="fault.").value
         self.injector = FaultInjector(self.faults)
         self.declare_parameter(
@@ -153,6 +172,10 @@ class PlantNode(Node):
         qos = topic_qos()
         topics = (contract.ANGLE,) + contract.TRUTH_TOPICS
         self._pubs = [self.create_publisher(Float64, t, qos) for t in topics]
+        self._sensor_pubs = [
+            self.create_publisher(Float64, t, qos)
+            for t in (contract.SENSOR_1, contract.SENSOR_2, contract.POWER_STAGE_STATUS)
+        ]
         self.health = Health(self, "etv_plant")
         self._command = 0.0
         self._commanded = False  # a finite command has arrived
@@ -257,6 +280,7 @@ class PlantNode(Node):
         self.plant.step(self.period if tick > 0 else 0.0, u)
         out = self.plant.sample()
         y = self.injector.measure(tick * self.period, out.angle_measured)
+        y2 = self.injector.measure2(tick * self.period, self._sensor2.read(out.theta))
         if self.faults.any:
             for name, n in self.injector.ticks.items():
                 if n:
@@ -264,6 +288,8 @@ class PlantNode(Node):
         for pub, value in zip(
             self._pubs, (y, out.theta, out.omega, out.current, out.voltage_applied, out.disturbance)
         ):
+            pub.publish(Float64(data=value))
+        for pub, value in zip(self._sensor_pubs, (y, y2, CODE_OF[stage])):
             pub.publish(Float64(data=value))
         foreign = sum(a.rejected for a in self.authority.values())
         if foreign:
@@ -306,6 +332,7 @@ def main(argv=None) -> int:
         list(PHYSICAL_SPECS)
         + ["disturbance." + k for k in DISTURBANCE_SPECS]
         + ["sensor." + k for k in SENSOR_SPECS]
+        + ["sensor2." + k for k in SENSOR2_SPECS]
         + ["fault." + k for k in FAULT_SPECS]
         + [
             "watchdog_timeout",

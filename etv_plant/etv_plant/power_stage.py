@@ -26,6 +26,12 @@ from etv_core.errors import ParameterError
 
 DRIVE, BRAKE, OFF = "drive", "brake", "off"
 STATES = (DRIVE, BRAKE, OFF)
+CODE_OF = {
+    DRIVE: contract.POWER_STAGE_DRIVE,
+    BRAKE: contract.POWER_STAGE_BRAKE,
+    OFF: contract.POWER_STAGE_OFF,
+}
+"""The /etv/power_stage/status code of each state."""
 CODES = {
     contract.POWER_STAGE_DRIVE: DRIVE,
     contract.POWER_STAGE_BRAKE: BRAKE,

@@ -187,8 +187,6 @@ class _DomainGuard:
         from etv_core import contract
 
         produced = _produced_topics(scenario)
-        if "controller" in scenario.nodes:
-            produced.append(contract.POWER_STAGE)
         self._node, self._domain = node, domain_id
         self._own = {t: int(t in produced) for t in contract.DATA_TOPICS + contract.SAFETY_TOPICS}
         self._next = 0.0
@@ -544,11 +542,13 @@ def _wait_recorded(out: Path, ticks: int, scenario: Scenario, timeout: float = 1
 def _produced_topics(scenario: Scenario) -> list[str]:
     from etv_core import contract
 
-    out = [contract.ANGLE, *contract.TRUTH_TOPICS]
+    out = [contract.ANGLE, *contract.TRUTH_TOPICS, contract.SENSOR_1, contract.SENSOR_2]
+    out.append(contract.POWER_STAGE_STATUS)
     return (
         out
         + [_OUTPUT[n] for n in scenario.nodes if n in _OUTPUT]
         + ([contract.ESTIMATE_VELOCITY] if "observer" in scenario.nodes else [])
+        + ([contract.POWER_STAGE] if "controller" in scenario.nodes else [])
     )
 
 

@@ -6,9 +6,10 @@ updates with ``y_k`` and ``u_{k-1}``; the controller computes ``u_k``. The
 lockstep node suite runs exactly this order, so the two agree to the bit.
 The nodes' safety layers run here too: the plant's injected faults
 (``fault.*``), the observer's input checks and residual monitor
-(``residual.*``) and the controller's fallback (``fallback_ticks``, which switches
-the plant's power stage off one tick later, as ``/etv/power_stage`` does), so a
-fault scenario also agrees to the bit.
+(``residual.*``), the controller's fallback (``fallback_ticks``) and its level-2
+monitor on the two sensors (``monitor.*``), both of which switch the plant's power
+stage off one tick later, as ``/etv/power_stage`` does, so a fault scenario also
+agrees to the bit.
 """
 
 from __future__ import annotations
@@ -17,7 +18,8 @@ import numpy as np
 
 from etv_bringup.scenario import Scenario
 from etv_controller import strategies
-from etv_controller.fallback import SafeController
+from etv_controller.fallback import SAFE_VOLTAGE, SafeController
+from etv_controller.monitor import Level2Monitor, MonitorConfig
 from etv_controller.pdc import ControllerConfig
 from etv_core import contract
 from etv_core.parameters import PhysicalParams
@@ -25,7 +27,8 @@ from etv_observer.residual import MonitoredObserver, ResidualConfig
 from etv_observer.strategies import make_observer
 from etv_plant.faults import FaultInjector, Faults
 from etv_plant.plant import Disturbances, Sensor, ThrottlePlant
-from etv_plant.power_stage import state_of
+from etv_plant.power_stage import CODE_OF, DRIVE, state_of
+from etv_plant.sensors import SecondSensor, SecondSensorReader
 from etv_reference.profiles import Reference, ReferenceConfig
 
 
@@ -78,6 +81,16 @@ def simulate(scenario: Scenario, gains) -> dict[str, np.ndarray]:
         -plate.a32,
     )
     safe = SafeController(controller, controller.config.fallback_ticks)
+    monitor = Level2Monitor(
+        MonitorConfig(**_prefixed(params.get("etv_controller", {}), "monitor.")),
+        plate.theta_min,
+        plate.theta_max,
+    )
+    sensor2 = SecondSensorReader(
+        SecondSensor(**_prefixed(params["etv_plant"], "sensor2.")),
+        plant.p.theta_min,
+        plant.p.theta_max,
+    )
     dt = 1.0 / scenario.rate_hz
     n = scenario.ticks
     topics = (
@@ -88,6 +101,10 @@ def simulate(scenario: Scenario, gains) -> dict[str, np.ndarray]:
             contract.ESTIMATE_ANGLE,
             contract.ESTIMATE_VELOCITY,
             contract.VOLTAGE,
+            contract.POWER_STAGE,
+            contract.POWER_STAGE_STATUS,
+            contract.SENSOR_1,
+            contract.SENSOR_2,
         )
     )
     out = {t: np.empty(n) for t in topics}
@@ -98,10 +115,15 @@ def simulate(scenario: Scenario, gains) -> dict[str, np.ndarray]:
         plant.step(step, faults.voltage((k - 1) * dt, u) if k > 0 else u)
         s = plant.sample()
         y = faults.measure(k * dt, s.angle_measured)
+        y2 = faults.measure2(k * dt, sensor2.read(s.theta))
         y_d, _ = reference.value(k * dt)
         x_hat = observer.update(step, y, u, bridge_off=stage == contract.POWER_STAGE_OFF)
+        applied = plant.power_stage.state  # the bridge's status over the last period
+        monitor.update(step, y, y2, y_d, applied == DRIVE)
         u = safe.update(step, x_hat, y, y_d)
-        stage = safe.power_stage
+        stage = contract.POWER_STAGE_OFF if monitor.fault else safe.power_stage
+        if monitor.fault:
+            u = SAFE_VOLTAGE
         for topic, value in zip(
             topics,
             (
@@ -115,6 +137,10 @@ def simulate(scenario: Scenario, gains) -> dict[str, np.ndarray]:
                 x_hat[0],
                 x_hat[1],
                 u,
+                stage,
+                CODE_OF[applied],
+                y,
+                y2,
             ),
         ):
             out[topic][k] = value

@@ -11,7 +11,7 @@ code  meaning
 0     healthy: no fault, no fallback, no watchdog, no lost samples
 1     no metrics for the bag (``etv-run`` could not read what it recorded)
 2     the run could not be done (bad input, a node died, discovery timed out)
-4     a fault was confirmed (the observer's sensor fault) and is latched at the end
+4     a fault is confirmed at the end (the observer's sensor fault, a level-2 monitor fault)
 8     the controller fell back (power stage off, limp-home) at least once
 16    the plant's watchdog opened the bridge (the command stopped after it had begun)
 32    samples lost: the recorder saw gaps in a topic, or a topic has fewer
@@ -47,7 +47,7 @@ def verdict(metrics: dict, expected: dict[str, int] | None = None) -> tuple[int,
     code, reasons = 0, []
     for name, status in sorted(metrics.get("diagnostics", {}).items()):
         v, node = status["values"], name.rsplit("/", 1)[-1]
-        if _count(v, "sensor_fault"):
+        if _count(v, "sensor_fault") or _count(v, "monitor.fault"):
             code |= FAULT
             reasons.append(f"fault: {node}: {status['message']}")
         if _count(v, "fallbacks"):

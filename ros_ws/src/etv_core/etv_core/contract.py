@@ -28,6 +28,9 @@ TRUTH_CURRENT = "/etv/truth/current"  # armature current [A]
 TRUTH_VOLTAGE_APPLIED = "/etv/truth/voltage_applied"  # after supply saturation [V]
 TRUTH_DISTURBANCE = "/etv/truth/disturbance"  # unknown input d(t) [-]
 POWER_STAGE = "/etv/power_stage"  # the controller's power-stage request, a code below
+SENSOR_1 = "/etv/sensor_1"  # position sensor 1, rising with the angle [rad]
+SENSOR_2 = "/etv/sensor_2"  # position sensor 2, theta_min + theta_max - angle [rad]
+POWER_STAGE_STATUS = "/etv/power_stage/status"  # the state the bridge applied, a code below
 POWER_STAGE_OFF, POWER_STAGE_BRAKE, POWER_STAGE_DRIVE = 0.0, 1.0, 2.0
 """``/etv/power_stage`` codes: bridge open (the safe state: the spring returns the plate),
 0 V across the motor, drive the voltage command."""
@@ -68,8 +71,10 @@ TRUTH_TOPICS = (
 DATA_TOPICS = (REFERENCE, ANGLE, VOLTAGE, ESTIMATE_ANGLE, ESTIMATE_VELOCITY) + TRUTH_TOPICS
 """Every Float64 topic of the contract."""
 
-SAFETY_TOPICS = (POWER_STAGE,)
-"""Float64 topics of the safety layer (recorded; not every loop has them)."""
+SAFETY_TOPICS = (POWER_STAGE, POWER_STAGE_STATUS, SENSOR_1, SENSOR_2)
+"""Float64 topics of the safety layer (recorded; not every loop has them). ``/etv/angle``
+stays the fused angle: sensor 1's reading, which the level-2 monitor checks against
+sensor 2."""
 
 TOPIC_TYPES = {
     **{t: FLOAT64 for t in DATA_TOPICS + SAFETY_TOPICS},
