@@ -193,3 +193,21 @@ def test_isolate_takes_a_free_domain_and_prints_it(tmp_path, capfd):
     assert code == 0, err[-2000:]
     taken = int(err.split("isolated on ROS_DOMAIN_ID=")[1].split()[0])
     assert taken in _RANGE and taken != held
+
+
+def test_duration_is_bounded_with_a_disk_estimate(tmp_path, capfd):
+    assert run_main(["--duration", "1e12", "--out", str(tmp_path / "x")]) == 2
+    err = capfd.readouterr().err
+    line = next(x for x in err.splitlines() if x.startswith("etv-run: error:"))
+    assert "beyond the limit of 3600 s" in line and "GB" in line and "Traceback" not in err
+    assert not (tmp_path / "x").exists()
+
+
+def test_scenario_numbers_in_exponent_form_are_numbers(tmp_path):
+    text = (Path(__file__).parents[1] / "ros_ws/src/etv_bringup/etv_bringup/scenarios/paper.yaml")
+    doc = text.read_text().replace("duration: 10.0", "duration: 1e-1")
+    doc = doc.replace("disturbance.d_std: 1.0e-5", "disturbance.d_std: 1e-5")
+    (tmp_path / "s.yaml").write_text(doc)
+    scenario = load_scenario(str(tmp_path / "s.yaml"))
+    assert scenario.duration == 0.1
+    assert scenario.node_parameters()["etv_plant"]["disturbance.d_std"] == 1e-5

@@ -43,6 +43,8 @@ _OUTPUT = {
 }
 START_TIMEOUT = 30.0  # [s] for discovery of every node
 STALL_TIMEOUT = 10.0  # [s] a lockstep tick that takes longer aborts the run
+MAX_DURATION = 3600.0  # [s] simulated; about 3.6 GB of bag at 1 kHz
+BYTES_PER_MESSAGE = 62  # measured: a 3 s realtime bag held 33962 messages in 2.10 MB
 GUARD_SETTLE = 0.2  # [s] discovery window before tick 0 for another run's publishers
 GUARD_PERIOD = 0.1  # [s] the domain is checked for foreign publishers this often
 
@@ -602,6 +604,37 @@ def _stop(procs, timeout: float = 10.0) -> None:
             p.wait()
 
 
+def bag_estimate(scenario: Scenario) -> int:
+    """Bytes a run of ``scenario`` records: every produced topic and /diagnostics per tick."""
+    return int(
+        scenario.duration
+        * scenario.rate_hz
+        * (len(_produced_topics(scenario)) + 1)
+        * BYTES_PER_MESSAGE
+    )
+
+
+def check_duration(scenario: Scenario, out: Path | None) -> None:
+    """Refuse a duration beyond :data:`MAX_DURATION`, or a bag the disk cannot hold."""
+    import shutil
+
+    need = bag_estimate(scenario)
+    if not scenario.duration <= MAX_DURATION:
+        raise ValueError(
+            f"duration {scenario.duration:g} s is beyond the limit of {MAX_DURATION:g} s "
+            f"(the bag would need about {need / 1e9:.3g} GB at {BYTES_PER_MESSAGE} bytes per "
+            "message); split the run"
+        )
+    where = Path(out) if out is not None else Path("bags")
+    while not where.exists():
+        where = where.parent
+    free = shutil.disk_usage(where).free
+    if need > free:
+        raise ValueError(
+            f"the bag needs about {need / 1e6:.0f} MB but {where} has {free / 1e6:.0f} MB free"
+        )
+
+
 def default_out(scenario: Scenario, mode: str) -> Path:
     return Path("bags") / f"{scenario.name}-{mode}-{time.strftime('%Y%m%d-%H%M%S')}"
 
@@ -624,7 +657,12 @@ def build_parser() -> argparse.ArgumentParser:
         default="one",
         help="all nodes in this process, or each node its own process",
     )
-    parser.add_argument("--duration", type=float, help="override the scenario's duration [s]")
+    parser.add_argument(
+        "--duration",
+        type=float,
+        help=f"override the scenario's duration [s], at most {MAX_DURATION:g} s; the full "
+        "loop records about 1 MB per simulated second at 1 kHz (checked against free disk)",
+    )
     parser.add_argument("--seed", type=int, help="override the scenario's seed")
     parser.add_argument(
         "--controller",
@@ -715,6 +753,7 @@ def main(argv: list[str] | None = None) -> int:
         scenario = load_scenario(opts.scenario).with_overrides(opts.duration, opts.seed)
         if opts.controller is not None:
             scenario = with_controller(scenario, opts.controller)
+        check_duration(scenario, opts.out)
         print(
             f"etv-run: {scenario.name} ({scenario.description}), {opts.mode}, "
             f"processes={opts.processes}, {scenario.duration:g} s, seed {scenario.seed}",

@@ -30,6 +30,7 @@ from pathlib import Path
 
 import yaml
 
+from etv_core import yaml_load
 from etv_core.errors import ParameterError
 from etv_core.parameters import PhysicalParams, load_parameter_set
 
@@ -139,7 +140,7 @@ def load_scenario(name_or_path: str) -> Scenario:
                 f"unknown scenario {name_or_path!r}; known: {', '.join(available_scenarios())}"
             )
     try:
-        doc = yaml.safe_load(path.read_text())
+        doc = yaml_load.load(path.read_text())
     except OSError as exc:
         raise ParameterError(f"{path}: cannot read ({exc.strerror})") from exc
     except yaml.YAMLError as exc:

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from etv_core import yaml_load
 from etv_core.errors import ParameterError
 from etv_core.parameters import ReducedParams, load_parameter_set
 from etv_core.ts_model import MEMBERSHIPS, VARIANTS, Membership
@@ -203,7 +204,7 @@ def load_gains(path) -> Gains:
     path = Path(path)
     source = str(path)
     try:
-        doc = yaml.safe_load(path.read_text())
+        doc = yaml_load.load(path.read_text())
     except OSError as exc:
         raise ParameterError(f"{source}: cannot read ({exc.strerror})") from None
     except yaml.YAMLError as exc:

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import yaml
 
+from etv_core import yaml_load
 from etv_core.errors import ParameterError
 
 PARAMS_DIR = Path(__file__).parent / "params"
@@ -182,7 +183,7 @@ def load_parameter_set(name_or_path: str) -> PhysicalParams | ReducedParams:
     except OSError as exc:
         raise ParameterError(f"{path}: cannot read ({exc.strerror})") from exc
     try:
-        doc = yaml.safe_load(text)
+        doc = yaml_load.load(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark is not None else ""

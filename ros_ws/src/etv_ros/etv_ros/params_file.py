@@ -12,6 +12,8 @@ from pathlib import Path
 
 import yaml
 
+from etv_core import yaml_load
+
 
 def params_files(argv: list[str]) -> list[str]:
     """The ``--params-file`` arguments inside ``--ros-args`` sections of ``argv``."""
@@ -48,7 +50,7 @@ def check_params_file(path: str) -> str | None:
     if not text.strip():
         return f"params file {path}: the file is empty"
     try:
-        doc = yaml.safe_load(text)
+        doc = yaml_load.load(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark is not None else ""
