@@ -9,6 +9,7 @@ call ``main(argv)`` in-process (fast); a few run the real executables, as a user
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import shutil
 import subprocess
@@ -60,6 +61,8 @@ def _files(tmp: Path) -> dict[str, Path]:
     )
     (tmp / "gains_empty.yaml").write_text("")
     (tmp / "gains_missing.yaml").write_text("/**:\n  ros__parameters:\n    model: {format: 1}\n")
+    unstable = loop_gains("dv-e5")
+    save_gains(tmp / "unstable_k.yaml", dataclasses.replace(unstable, K=-unstable.K))
     return {p.stem: p for p in tmp.iterdir()}
 
 
@@ -149,6 +152,11 @@ SCENARIOS = [  # (name, scenario text, what the one error line must name)
         "missing field",
     ),
     ("gains_nofile", "duration: 0.2\nobserver: {gains_file: {tmp}/nope.yaml}\n", "cannot read"),
+    (  # negated K: every local closed loop unstable
+        "gains_unstable",
+        "duration: 0.2\ncontroller: {gains_file: {tmp}/unstable_k.yaml}\n",
+        "unstable against dv-e5: the closed loop A_1 - B_1 K_1 has the eigenvalue 307.073",
+    ),
 ]
 
 

@@ -204,7 +204,7 @@ def test_duration_is_bounded_with_a_disk_estimate(tmp_path, capfd):
 
 
 def test_scenario_numbers_in_exponent_form_are_numbers(tmp_path):
-    text = (Path(__file__).parents[1] / "ros_ws/src/etv_bringup/etv_bringup/scenarios/paper.yaml")
+    text = Path(__file__).parents[1] / "ros_ws/src/etv_bringup/etv_bringup/scenarios/paper.yaml"
     doc = text.read_text().replace("duration: 10.0", "duration: 1e-1")
     doc = doc.replace("disturbance.d_std: 1.0e-5", "disturbance.d_std: 1e-5")
     (tmp_path / "s.yaml").write_text(doc)

@@ -20,7 +20,7 @@ import yaml
 from etv_core import yaml_load
 from etv_core.errors import ParameterError
 from etv_core.parameters import ReducedParams, load_parameter_set
-from etv_core.ts_model import MEMBERSHIPS, VARIANTS, Membership
+from etv_core.ts_model import MEMBERSHIPS, VARIANTS, Membership, build_ts_model
 
 FORMAT_VERSION = 1
 
@@ -277,10 +277,34 @@ def gains_from_mapping(params: dict, source: str = "parameters") -> Gains:
         membership = Membership(values["model.membership"], tuple(width))
     except (ParameterError, TypeError) as exc:
         raise ParameterError(f"{source}: model.membership_width: {exc}") from None
-    return Gains(
+    gains = Gains(
         variant=values["model.variant"],
         params=str(values.get("model.params", "")),
         membership=membership.kind,
         membership_width=membership.width,
         **kw,
     )
+    check_closed_loop(gains, source)
+    return gains
+
+
+def check_closed_loop(gains: Gains, source: str = "gains") -> None:
+    """Refuse gains whose local closed loops ``A_i - B_i K_i`` are not all stable, with
+    ``A_i, B_i`` rebuilt from the gains' own parameter set (not read from the file)."""
+    if not gains.params:
+        return
+    try:
+        model = build_ts_model(load_parameter_set(gains.params), gains.variant)
+    except ParameterError as exc:
+        raise ParameterError(f"{source}: model.params {gains.params!r}: {exc}") from None
+    if model.A.shape[0] != gains.K.shape[0] or model.B.shape[2] != gains.K.shape[1]:
+        raise ParameterError(f"{source}: pdc.K does not fit the {gains.params} model")
+    for i, (a, b, k) in enumerate(zip(model.A, model.B, gains.K)):
+        eig = np.linalg.eigvals(a - b @ k)
+        worst = eig[np.argmax(eig.real)]
+        if not worst.real < 0.0:
+            raise ParameterError(
+                f"{source}: unstable against {gains.params}: the closed loop A_{i + 1} - "
+                f"B_{i + 1} K_{i + 1} has the eigenvalue {worst.real:.6g}"
+                f"{worst.imag:+.6g}j (real part >= 0); refused"
+            )
