@@ -214,10 +214,14 @@ def test_signal_leaves_readable_bag(ros_context, domain_id, tmp_path, sig):
     assert "Traceback" not in err, err
     bag = read_bag(bag_dir)
     assert {t: d.count for t, d in bag.topics.items()} == {t: n for t in contract.TOPIC_TYPES}
-    if sig == signal.SIGKILL:
+    if sig == signal.SIGKILL:  # no footer: etv-bag reindex rebuilds it for every reader
         assert proc.returncode == -signal.SIGKILL and not bag.complete
-        return
-    assert proc.returncode == 0 and bag.complete
+        from etv_bringup.bag_cli import main as bag_main
+
+        assert bag_main(["reindex", str(bag_dir)]) == 0
+        assert read_bag(bag_dir).complete and (bag_dir / f"{bag_dir.name}_0.mcap.cut").exists()
+    else:
+        assert proc.returncode == 0 and bag.complete
     counts, _ = _rosbags_counts_and_values(bag_dir)
     assert counts == {t: n for t in contract.TOPIC_TYPES}
 

@@ -6,6 +6,7 @@
     etv-bag plot BAG [--out DIR]      PNG figures after the paper's figures 3-8
     etv-bag export BAG --csv DIR      one CSV per topic plus signals.csv on one time axis
     etv-bag compare BAG1 BAG2         metrics side by side and overlaid plots
+    etv-bag reindex BAG               rebuild a bag cut short so every reader opens it
 
 Bad input is reported in one line with exit code 2.
 """
@@ -21,6 +22,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from etv_bag.bag_reader import BagReadError, read_bag
+from etv_bag.reindex import ReindexError
 from etv_bringup.metrics import MetricsError, aligned_signals, bag_metrics, sample_period
 from etv_core import contract
 
@@ -292,12 +294,22 @@ def _add_time_base(p: argparse.ArgumentParser) -> None:
     )
 
 
+def cmd_reindex(args) -> int:
+    from etv_bag.reindex import reindex
+
+    done = reindex(args.bag)
+    total = sum(done["counts"].values())
+    state = "was complete" if done["had_footer"] else "was cut short"
+    print(f"reindexed {done['file']} ({state}): {total} messages in {len(done['counts'])} topics")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="etv-bag",
         description=__doc__.splitlines()[0],
         formatter_class=argparse.RawDescriptionHelpFormatter,
-        epilog="\n".join(__doc__.splitlines()[2:9]),
+        epilog="\n".join(__doc__.splitlines()[2:10]),
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     p = sub.add_parser("info", help="topics, types, counts, rates, duration")
@@ -326,6 +338,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR", help="plot directory (default: <BAG1>_vs_<BAG2>)")
     _add_metric_options(p)
     p.set_defaults(func=cmd_compare)
+    p = sub.add_parser(
+        "reindex",
+        help="rebuild summary, index, footer and metadata.yaml of a bag cut short "
+        "(SIGKILL, power loss, disk full); the cut file is kept as <file>.cut",
+    )
+    p.add_argument("bag", metavar="BAG")
+    p.set_defaults(func=cmd_reindex)
     return parser
 
 
@@ -336,7 +355,7 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # e.g. piped into head: stop quietly
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 1
-    except (BagReadError, MetricsError, OSError) as exc:
+    except (BagReadError, MetricsError, ReindexError, OSError) as exc:
         print(f"etv-bag: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
