@@ -242,3 +242,33 @@ def test_cli_help_and_bad_output(tmp_path, capsys):
     assert main(["--out", str(tmp_path / "taken")]) == 2
     err = capsys.readouterr().err
     assert err.startswith("error: ") and err.count("\n") == 1
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs /dev/full (Linux)")
+def test_disk_full_is_one_line_naming_the_path_and_keeps_what_was_flushed(ros_context, tmp_path):
+    recorder = Recorder(tmp_path / "bag", context=ros_context, flush_period=0.05)
+    node = rclpy.create_node("etv_test_full", context=ros_context)
+    pubs = _publishers(node)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(recorder)
+    executor.add_node(node)
+    try:
+        _publish_all(executor, pubs, lambda n: recorder.recorded() >= n, 20)
+        recorder.flush()  # 20 ticks on disk
+        # the disk fills up: every further write fails with ENOSPC, as on a full disk
+        recorder._writer._writer._Writer__stream = open("/dev/full", "wb")  # noqa: SIM115
+        for k in range(20, 40):
+            _publish_tick(pubs, k)
+        assert spin_until(executor, lambda: recorder.write_error is not None, 10)
+    finally:
+        executor.shutdown()
+        recorder.destroy_node()  # no traceback: nothing more to write
+        node.destroy_node()
+    mcap = tmp_path / "bag" / "bag_0.mcap"
+    assert recorder.write_error.startswith(f"cannot write {mcap}: No space left on device;")
+    assert "etv-bag reindex" in recorder.write_error
+    from etv_bag.reindex import reindex
+
+    done = reindex(tmp_path / "bag")
+    assert all(n >= 20 for n in done["counts"].values())  # what was flushed is kept
+    assert read_bag(tmp_path / "bag").complete

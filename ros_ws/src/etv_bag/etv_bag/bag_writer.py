@@ -287,6 +287,15 @@ class Rosbag2McapWriter:
         }
         definitions = {t.type: message_definition(t.type) for t in self._topics.values()}
         self.file_name = f"{self.path.name}_0.mcap"
+        try:
+            self._open(definitions, chunk_size, flush_period)
+        except OSError as exc:
+            raise BagWriteError(
+                f"cannot write {self.path / self.file_name}: {exc.strerror or exc}"
+            ) from None
+
+    def _open(self, definitions: dict, chunk_size: int, flush_period: float) -> None:
+        """Create the directory and the file, write the header, schemas and channels."""
         self.path.mkdir(parents=True, exist_ok=True)
         self._stream = open(self.path / self.file_name, "wb")
         self._writer = Writer(

@@ -127,6 +127,8 @@ class Recorder(Node):
             custom_data=custom,
         )
         self.bag_dir = self._writer.path
+        self.write_error: str | None = None  # the one line printed when writing failed
+        self.stop_on_error = False  # etv-record: print it and shut the context down
         self.counts: dict[str, int] = {t: 0 for t in self.topics}
         self.lost: dict[str, int] = {t: 0 for t in self.topics}
         self._single_publisher = set(contract.DATA_TOPICS + contract.SAFETY_TOPICS) | {
@@ -199,14 +201,17 @@ class Recorder(Node):
         def on_message(*args) -> None:
             if self._writer.closed:
                 return
-            record(*(args[0] if len(args) == 1 else args))
-            sub = holder[0]
-            with sub.handle:
-                while True:
-                    taken = sub.handle.take_message(sub.msg_type, True)
-                    if taken is None:
-                        return
-                    record(*taken)
+            try:
+                record(*(args[0] if len(args) == 1 else args))
+                sub = holder[0]
+                with sub.handle:
+                    while True:
+                        taken = sub.handle.take_message(sub.msg_type, True)
+                        if taken is None:
+                            return
+                        record(*taken)
+            except OSError as exc:
+                self._failed(exc)
 
         # rclpy picks "with MessageInfo" from the signature; the executors then call
         # cb(msg, info) (SingleThreadedExecutor) or cb((msg, info)) (EventsExecutor, 7.1.6).
@@ -236,7 +241,31 @@ class Recorder(Node):
 
     def flush(self) -> None:
         """Push everything recorded so far to disk (no-op once closed)."""
-        self._writer.flush()
+        try:
+            self._writer.flush()
+        except OSError as exc:
+            self._failed(exc)
+
+    def _failed(self, exc: OSError) -> None:
+        """Writing failed (disk full, I/O error): stop recording, say so in one line, keep
+        what is on disk (``etv-bag reindex`` rebuilds its index); ``etv-record`` then
+        exits 1, ``etv-run`` stops the run."""
+        self._writer.closed = True  # no summary: it could not be written either
+        self._flush_timer.cancel()
+        try:
+            self._writer._stream.close()
+        except OSError:
+            pass  # what was buffered is lost; what was flushed stays
+        self.write_error = (
+            f"cannot write {self.bag_dir / self._writer.file_name}: "
+            f"{exc.strerror or exc}; recording stopped after {self.recorded()} messages, "
+            f"the bag keeps what was flushed (etv-bag reindex {self.bag_dir} rebuilds it)"
+        )
+        if self.stop_on_error:
+            import rclpy
+
+            print(f"etv-record: error: {self.write_error}", file=sys.stderr, flush=True)
+            rclpy.try_shutdown(context=self.context)
 
     def close(self) -> None:
         """Finalise the bag (summary, footer, final metadata.yaml). Idempotent."""
@@ -324,17 +353,24 @@ def main(argv: list[str] | None = None) -> int:
         **contract.TOPIC_TYPES,
         **({contract.CLOCK_TOPIC: contract.CLOCK} if opts.clock else {}),
     }
-    return run_node(
-        lambda _args: Recorder(
-            out,
-            topics=topics,
-            use_sim_time=True if opts.use_sim_time else None,
-            chunk_size=opts.chunk_size,
-            flush_period=opts.flush_period,
-            custom_data=custom,
-        ),
-        argv,
-    )
+    made = []
+
+    def make(_args):
+        made.append(
+            Recorder(
+                out,
+                topics=topics,
+                use_sim_time=True if opts.use_sim_time else None,
+                chunk_size=opts.chunk_size,
+                flush_period=opts.flush_period,
+                custom_data=custom,
+            )
+        )
+        made[0].stop_on_error = True
+        return made[0]
+
+    code = run_node(make, argv)
+    return 1 if code == 0 and made and made[0].write_error else code
 
 
 if __name__ == "__main__":

@@ -185,11 +185,11 @@ class _Progress:
 class _DomainGuard:
     """Stops the run once a contract topic has a publisher that is not this run's."""
 
-    def __init__(self, node, scenario: Scenario, domain_id: int):
+    def __init__(self, node, scenario: Scenario, domain_id: int, recorder=None):
         from etv_core import contract
 
         produced = _produced_topics(scenario)
-        self._node, self._domain = node, domain_id
+        self._node, self._domain, self._recorder = node, domain_id, recorder
         self._own = {t: int(t in produced) for t in contract.DATA_TOPICS + contract.SAFETY_TOPICS}
         self._next = 0.0
 
@@ -203,6 +203,8 @@ class _DomainGuard:
     def __call__(self, force: bool = False) -> None:
         from etv_ros.domains import foreign_publishers
 
+        if self._recorder is not None and self._recorder.write_error:
+            raise RunError(self._recorder.write_error)  # disk full: the bag cannot grow
         now = time.monotonic()
         if not force and now < self._next:
             return
@@ -286,7 +288,7 @@ def run_in_process(
             )
             executor.add_node(master)
             _wait_matched(executor, nodes + [master], time.monotonic() + START_TIMEOUT)
-            guard = _DomainGuard(master, scenario, domain_id)
+            guard = _DomainGuard(master, scenario, domain_id, recorder)
             guard.settle(executor)
             t0 = time.monotonic()
             ticks = _drive_lockstep(
@@ -294,7 +296,7 @@ def run_in_process(
             )
         else:
             _wait_matched(executor, nodes, time.monotonic() + START_TIMEOUT)
-            guard = _DomainGuard(recorder, scenario, domain_id)
+            guard = _DomainGuard(recorder, scenario, domain_id, recorder)
             guard.settle(executor)
             t0 = time.monotonic()
             end = t0 + scenario.duration
