@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import itertools
 import os
 import time
@@ -58,6 +59,7 @@ def ros_context(domain_id):
         yield ctx
     finally:
         rclpy.try_shutdown(context=ctx)
+        gc.collect()  # nodes a test left undestroyed leave the graph now, not some tests later
 
 
 def spin_until(executor, predicate, timeout: float = 10.0) -> bool:

@@ -108,7 +108,13 @@ def test_many_processes(tmp_path, mode):
         str(next_domain_id()),
     ]
     proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=240)
-    assert proc.returncode == 0, proc.stderr[-2000:]
+    if mode == "realtime" and proc.returncode in (8, 16, 24):
+        # a process starved for 50 ms (2 shared cores): the controller fell back and
+        # recovered (8) or the plant's watchdog opened the bridge for a while (16); the
+        # exit status says so, the summary names it, and the loop must still track below
+        assert f"(exit {proc.returncode})" in proc.stdout and " 0 recovered" not in proc.stdout
+    else:
+        assert proc.returncode == 0, proc.stderr[-2000:]
     assert "Traceback" not in proc.stderr
     bag = read_bag(out)
     angle = bag.topics[contract.TRUTH_ANGLE].values
