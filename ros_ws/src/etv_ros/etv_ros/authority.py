@@ -3,10 +3,12 @@
 A message cannot be attributed to its writer here: rclpy 7.1.6 (the PyPI Jazzy
 build) gives a subscription callback a message info without the publisher's gid
 (its keys: ``source_timestamp``, ``received_timestamp``,
-``publication_sequence_number``, ``reception_sequence_number``), and the suite's
-EventsExecutor delivers no message info at all (a callback that asks for it fails
-with ``SystemError: null argument to internal routine``). What is there is the
-graph: every publisher's node name and gid. :class:`CommandAuthority` locks onto
+``publication_sequence_number``, ``reception_sequence_number``; the suite's
+EventsExecutor passes it as one ``(msg, info)`` tuple, and a two-argument callback
+fails there with ``SystemError: null argument to internal routine``). Sequence
+numbers could tell two writers apart but not which is which, and a forged one
+would pass. What is there is the graph: every publisher's node name and gid.
+:class:`CommandAuthority` locks onto
 one publisher, the only one on the topic when the first message arrives (and the
 node named by ``source``, ``/namespace/name``, if given), and accepts messages only
 while that owner is the topic's only publisher. An owner that has left the graph
