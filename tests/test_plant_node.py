@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 
 import pytest
 from conftest import spin_until
@@ -26,6 +27,7 @@ class Probe(Node):
         super().__init__("probe", context=context)
         qos = topic_qos()
         self.voltage = self.create_publisher(Float64, contract.VOLTAGE, qos)
+        self.stage = self.create_publisher(Float64, contract.POWER_STAGE, qos)
         self.clock = self.create_publisher(Clock, contract.CLOCK_TOPIC, clock_qos())
         self.seen = {t: [] for t in (contract.ANGLE,) + contract.TRUTH_TOPICS}
         for topic in self.seen:
@@ -48,6 +50,7 @@ class Probe(Node):
 
 
 def _setup(ros_context, **kwargs):
+    kwargs.setdefault("parameter_overrides", [Parameter("power_stage_input", value=False)])
     plant = PlantNode(context=ros_context, **kwargs)
     probe = Probe(ros_context)
     ex = SingleThreadedExecutor(context=ros_context)
@@ -86,13 +89,44 @@ def test_lockstep_voltage_moves_plate_and_one_message_per_tick(ros_context):
 
 def test_realtime_watchdog_returns_plate_to_limp_home(ros_context):
     plant, probe, ex = _setup(ros_context, theta_init=1.2, watchdog_timeout=0.05)
-    # No command ever arrives: after 50 ms the watchdog drives 0 V. With the motor
-    # shorted through the bridge, back-EMF braking slows the return to about 0.6 s.
+    # No command ever arrives: after 50 ms the watchdog switches the bridge off; no
+    # current flows and the spring alone returns the plate.
     truth = probe.seen[contract.TRUTH_ANGLE]
     assert spin_until(ex, lambda: len(truth) > 10 and truth[-1] == plant.physical.theta0, 30)
     assert plant.health.counters.get("watchdog_ticks", 0) > 0
+    assert "watchdog_trips" not in plant.health.counters  # no command had begun: no trip
     assert probe.seen[contract.TRUTH_ANGLE][-1] == pytest.approx(plant.physical.theta0)
     assert any(s.level == ERROR for m in probe.diag for s in m.status)
+    assert probe.seen[contract.TRUTH_CURRENT][-1] == 0.0  # bridge open
+    plant.destroy_node()
+    probe.destroy_node()
+
+
+def test_lockstep_power_stage_request_opens_the_bridge(ros_context):
+    plant, probe, ex = _setup(ros_context, lockstep=True, parameter_overrides=[])
+    assert spin_until(
+        ex,
+        lambda: (
+            plant.count_publishers(contract.POWER_STAGE) > 0
+            and probe.count_subscribers(contract.CLOCK_TOPIC) > 0
+        ),
+        10,
+    )
+    drive, off = 150, 250  # 12 V drive to the open stop, then an unknown code, then off
+    for k in range(drive + off):
+        probe.publish_tick(k, plant.period)
+        assert spin_until(ex, lambda: len(probe.seen[contract.TRUTH_CURRENT]) == k + 1, 10), k
+        code = contract.POWER_STAGE_DRIVE if k < drive - 1 else contract.POWER_STAGE_OFF
+        probe.stage.publish(Float64(data=7.0 if k == drive - 1 else code))
+        probe.voltage.publish(Float64(data=12.0))
+        assert spin_until(ex, lambda: plant.loop.received[contract.POWER_STAGE] == k + 1, 10)
+    current, angle = probe.seen[contract.TRUTH_CURRENT], probe.seen[contract.TRUTH_ANGLE]
+    assert angle[drive - 1] == plant.physical.theta_max and current[drive - 1] > 7.0
+    assert all(i == 0.0 for i in current[drive:])  # free-wheeled to zero within the tick
+    assert max(probe.seen[contract.TRUTH_VOLTAGE_APPLIED][drive + 1 :]) < 12.0  # back-EMF only
+    assert min(angle[drive:]) <= plant.physical.theta0  # the spring returned it (~0.2 s)
+    assert plant.health.counters["rejected_power_stage_requests"] == 1
+    assert plant.health.counters["power_stage_off_ticks"] == off
     plant.destroy_node()
     probe.destroy_node()
 
@@ -165,3 +199,45 @@ def test_params_file_is_loaded(domain_id, tmp_path):
         plant.destroy_node()
     finally:
         rclpy.try_shutdown(context=ctx)
+
+
+def test_commands_from_a_second_publisher_are_rejected_and_named(ros_context):
+    plant, probe, ex = _setup(ros_context, rate_hz=200.0)  # realtime
+    intruder = Node("intruder", context=ros_context)
+    ex.add_node(intruder)
+    applied = probe.seen[contract.TRUTH_VOLTAGE_APPLIED]
+
+    def command_for(seconds: float, evil=None) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            probe.voltage.publish(Float64(data=0.5))
+            if evil is not None:
+                evil.publish(Float64(data=12.0))
+            ex.spin_once(timeout_sec=0.002)
+
+    assert spin_until(ex, lambda: plant.count_publishers(contract.VOLTAGE) == 1, 10)
+    command_for(0.5)
+    assert plant._command == 0.5 and applied[-1] == 0.5
+    authority = plant.authority[contract.VOLTAGE]
+    assert authority.owner.startswith("/probe (gid ")
+
+    evil = intruder.create_publisher(Float64, contract.VOLTAGE, topic_qos())
+    assert spin_until(ex, lambda: plant.count_publishers(contract.VOLTAGE) == 2, 10)
+    start = len(applied)
+    command_for(0.5, evil)  # a local process publishes 12 V beside the owner's 0.5 V
+    assert 12.0 not in applied  # never applied
+    assert authority.rejected > 50 and plant._command == 0.5
+    assert plant.health.counters["watchdog_ticks"] > 0  # the bridge opened meanwhile
+    assert max(abs(v) for v in applied[start + 20 :]) < 0.5  # back-EMF only
+    assert plant.health.level == ERROR and "/intruder (gid" in plant.health.message
+    intruder.destroy_publisher(evil)
+    assert spin_until(ex, lambda: plant.count_publishers(contract.VOLTAGE) == 1, 10)
+    rejected = authority.rejected
+    while authority.pending or authority.rejected == rejected:  # the queue's depth more
+        probe.voltage.publish(Float64(data=0.5))
+        ex.spin_once(timeout_sec=0.0)
+    command_for(0.3)  # the owner alone again: followed
+    assert applied[-1] == 0.5 and 12.0 not in applied
+    plant.destroy_node()
+    probe.destroy_node()
+    intruder.destroy_node()

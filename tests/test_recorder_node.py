@@ -31,7 +31,8 @@ TOTAL = N * len(contract.TOPIC_TYPES)
 
 
 def _publishers(node) -> dict:
-    pubs = {t: node.create_publisher(Float64, t, topic_qos()) for t in contract.DATA_TOPICS}
+    floats = contract.DATA_TOPICS + contract.SAFETY_TOPICS
+    pubs = {t: node.create_publisher(Float64, t, topic_qos()) for t in floats}
     pubs[contract.DIAGNOSTICS] = node.create_publisher(
         DiagnosticArray, contract.DIAGNOSTICS, topic_qos()
     )
@@ -39,7 +40,7 @@ def _publishers(node) -> dict:
 
 
 def _publish_tick(pubs: dict, k: int) -> None:
-    for i, topic in enumerate(contract.DATA_TOPICS):
+    for i, topic in enumerate(contract.DATA_TOPICS + contract.SAFETY_TOPICS):
         pubs[topic].publish(Float64(data=k + i / 100.0))
     diag = DiagnosticArray(status=[DiagnosticStatus(name="test", message=str(k))])
     pubs[contract.DIAGNOSTICS].publish(diag)
@@ -218,10 +219,14 @@ def test_signal_leaves_readable_bag(ros_context, domain_id, tmp_path, sig):
     assert "Traceback" not in err, err
     bag = read_bag(bag_dir)
     assert {t: d.count for t, d in bag.topics.items()} == {t: n for t in contract.TOPIC_TYPES}
-    if sig == signal.SIGKILL:
+    if sig == signal.SIGKILL:  # no footer: etv-bag reindex rebuilds it for every reader
         assert proc.returncode == -signal.SIGKILL and not bag.complete
-        return
-    assert proc.returncode == 0 and bag.complete
+        from etv_bringup.bag_cli import main as bag_main
+
+        assert bag_main(["reindex", str(bag_dir)]) == 0
+        assert read_bag(bag_dir).complete and (bag_dir / f"{bag_dir.name}_0.mcap.cut").exists()
+    else:
+        assert proc.returncode == 0 and bag.complete
     counts, _ = _rosbags_counts_and_values(bag_dir)
     assert counts == {t: n for t in contract.TOPIC_TYPES}
 
@@ -242,3 +247,33 @@ def test_cli_help_and_bad_output(tmp_path, capsys):
     assert main(["--out", str(tmp_path / "taken")]) == 2
     err = capsys.readouterr().err
     assert err.startswith("error: ") and err.count("\n") == 1
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs /dev/full (Linux)")
+def test_disk_full_is_one_line_naming_the_path_and_keeps_what_was_flushed(ros_context, tmp_path):
+    recorder = Recorder(tmp_path / "bag", context=ros_context, flush_period=0.05)
+    node = rclpy.create_node("etv_test_full", context=ros_context)
+    pubs = _publishers(node)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(recorder)
+    executor.add_node(node)
+    try:
+        _publish_all(executor, pubs, lambda n: recorder.recorded() >= n, 20)
+        recorder.flush()  # 20 ticks on disk
+        # the disk fills up: every further write fails with ENOSPC, as on a full disk
+        recorder._writer._writer._Writer__stream = open("/dev/full", "wb")  # noqa: SIM115
+        for k in range(20, 40):
+            _publish_tick(pubs, k)
+        assert spin_until(executor, lambda: recorder.write_error is not None, 10)
+    finally:
+        executor.shutdown()
+        recorder.destroy_node()  # no traceback: nothing more to write
+        node.destroy_node()
+    mcap = tmp_path / "bag" / "bag_0.mcap"
+    assert recorder.write_error.startswith(f"cannot write {mcap}: No space left on device;")
+    assert "etv-bag reindex" in recorder.write_error
+    from etv_bag.reindex import reindex
+
+    done = reindex(tmp_path / "bag")
+    assert all(n >= 20 for n in done["counts"].values())  # what was flushed is kept
+    assert read_bag(tmp_path / "bag").complete

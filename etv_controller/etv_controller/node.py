@@ -1,8 +1,9 @@
 """``etv-controller``: the T-S fuzzy PDC controller as a ROS 2 node.
 
 Subscribes ``/etv/estimate/angle``, ``/etv/estimate/velocity`` and
-``/etv/reference`` (this tick), publishes ``/etv/voltage`` once per tick,
-saturated at the supply. ``strategy`` is ``tracking`` (default) or ``paper``
+``/etv/reference`` (this tick), publishes ``/etv/power_stage`` (drive, or off in
+the fallback) and ``/etv/voltage`` once per tick, saturated at the supply.
+``strategy`` is ``tracking`` (default) or ``paper``
 (the paper's law (20), to see that it does not track), or a baseline:
 ``switched-uio`` (per-mode state feedback on the switched UIO's estimate; run the
 observer with ``strategy:=switched-uio``) or ``pid`` (which also subscribes
@@ -11,11 +12,19 @@ at start-up for ``params`` (logged); the baselines design for ``params``.
 
 Safety (:mod:`etv_controller.fallback`): a non-finite or absurd input is
 rejected and counted, the last command held; after ``fallback_ticks``
-consecutive rejected ticks the command is 0 V (limp-home) and the node reports
+consecutive rejected ticks the power stage is requested off (the spring returns the
+plate to limp-home), the command is 0 V and the node reports
 ERROR, until valid inputs return. The observer publishes NaN estimates once it
 has confirmed a sensor fault, so that fault lands here. In realtime an estimate
 older than ``input_timeout`` counts as invalid (observer gone); a stale
 reference is held (it is a set-point).
+
+Level-2 monitor (:mod:`etv_controller.monitor`, ``monitor.*`` parameters): this node
+also runs the function monitor on ``/etv/sensor_1``, ``/etv/sensor_2``, the demand
+and the bridge's status (``/etv/power_stage/status``: jam and runaway are judged only
+while the bridge drives); a confirmed sensor disagreement, jam or runaway switches
+the power stage off
+until restart and reports ERROR naming the fault.
 """
 
 from __future__ import annotations
@@ -27,7 +36,8 @@ from rclpy.node import Node
 from std_msgs.msg import Float64
 
 from etv_controller import strategies
-from etv_controller.fallback import SafeController
+from etv_controller.fallback import SAFE_VOLTAGE, SafeController
+from etv_controller.monitor import Level2Monitor, MonitorConfig
 from etv_controller.pdc import STRATEGIES, ControllerConfig
 from etv_core import contract
 from etv_design.synthesis import loop_gains
@@ -56,6 +66,16 @@ SPECS = {
     "fallback_ticks": Spec("consecutive rejected ticks before the safe 0 V command", 1, 1000000),
     "pid_omega": Spec("strategy pid: triple closed-loop pole [rad/s]", 1.0, 2000.0, read_only=True),
 }
+MONITOR_SPECS = {
+    "enabled": Spec("level-2 monitor on (subscribes the two sensors)", read_only=True),
+    "disagreement": Spec("sensor 1 vs mirrored sensor 2 threshold [rad]", 1e-6, 10.0, True),
+    "disagreement_time": Spec("disagreement debounce [s]", 1e-6, 10.0, True),
+    "jam_error": Spec("position error threshold of the jam check [rad]", 1e-6, 10.0, True),
+    "jam_time": Spec("jam debounce [s]", 1e-6, 10.0, True),
+    "runaway_error": Spec("position error threshold of the runaway check [rad]", 1e-6, 10.0, True),
+    "runaway_speed": Spec("speed away from (or towards) the demand [rad/s]", 1e-6, 1e4, True),
+    "runaway_time": Spec("runaway debounce [s]", 1e-6, 10.0, True),
+}
 
 
 class ControllerNode(Node):
@@ -80,6 +100,12 @@ class ControllerNode(Node):
             self._params.value, gains, self.get_parameter("params").value
         )
         self.safe = SafeController(self.controller, self._params.value.fallback_ticks)
+        plate = gains.reduced_params()
+        self.monitor = Level2Monitor(
+            DataclassParams(self, MonitorConfig(), MONITOR_SPECS, prefix="monitor.").value,
+            plate.theta_min,
+            plate.theta_max,
+        )
         self.declare_parameter(
             "input_timeout",
             0.05,
@@ -92,12 +118,21 @@ class ControllerNode(Node):
         self._estimate_age = 0
         self._started = False  # realtime: a first finite estimate has arrived
         self._pub = self.create_publisher(Float64, contract.relative(contract.VOLTAGE), topic_qos())
+        self._stage_pub = self.create_publisher(
+            Float64, contract.relative(contract.POWER_STAGE), topic_qos()
+        )
         self.health = Health(self, "etv_controller")
         extra = (
             [Input(contract.ANGLE)]
             if strategies.uses_measured_angle(self._params.value.strategy)
             else []
         )
+        if self.monitor.config.enabled:
+            extra += [
+                Input(contract.SENSOR_1),
+                Input(contract.SENSOR_2),
+                Input(contract.POWER_STAGE_STATUS, default=contract.POWER_STAGE_DRIVE),
+            ]
         self.loop = TickLoop(
             self,
             self._step,
@@ -122,9 +157,10 @@ class ControllerNode(Node):
         if not self._started and not loop.lockstep:
             self._started = math.isfinite(x_hat[0]) and math.isfinite(x_hat[1])
         if not self._started and not loop.lockstep:
-            publish_float(self._pub, 0.0)  # no estimate yet: the safe command
+            publish_float(self._stage_pub, contract.POWER_STAGE_OFF)  # no estimate yet
+            publish_float(self._pub, 0.0)
             if self.health.level == OK:
-                self.health.set(WARN, "waiting for the first estimate; commanding 0 V")
+                self.health.set(WARN, "waiting for the first estimate; power stage off")
             self.health.maybe_publish(tick)
             return
         if not loop.lockstep:
@@ -135,24 +171,50 @@ class ControllerNode(Node):
                 x_hat = (math.nan, math.nan)  # the observer is gone
                 self.health.count("stale_estimate_ticks")
         before, was_fallback = safe.rejected, safe.fallback
-        u = safe.update(
-            self.period if tick > 0 else 0.0,
-            x_hat,
-            inputs.get(contract.ANGLE, 0.0),
-            inputs[contract.REFERENCE],
-        )
+        dt = self.period if tick > 0 else 0.0
+        monitor, was_fault = self.monitor, self.monitor.fault
+        if monitor.config.enabled and (
+            loop.lockstep or (loop.received[contract.SENSOR_1] and loop.received[contract.SENSOR_2])
+        ):
+            monitor.update(
+                dt,
+                inputs[contract.SENSOR_1],
+                inputs[contract.SENSOR_2],
+                inputs[contract.REFERENCE],
+                inputs[contract.POWER_STAGE_STATUS] == contract.POWER_STAGE_DRIVE,
+            )
+        u = safe.update(dt, x_hat, inputs.get(contract.ANGLE, 0.0), inputs[contract.REFERENCE])
+        stage = contract.POWER_STAGE_OFF if monitor.fault else safe.power_stage
+        if monitor.fault:
+            u = SAFE_VOLTAGE
+        publish_float(self._stage_pub, stage)
         publish_float(self._pub, u)
         c = self.health.counters
         c["rejected_inputs"] = safe.rejected
         c["fallbacks"] = safe.fallbacks
         c["fallback_ticks"] = safe.fallback_ticks_total
         c["recoveries"] = safe.recoveries
-        if safe.fallback:
-            if not was_fallback:
+        c["monitor.fault"] = int(monitor.fault is not None)
+        if monitor.fault:
+            if not was_fault:
                 self.health.set(
                     ERROR,
-                    f"fallback at tick {tick}: no valid input for "
-                    f"{safe.fallback_ticks} ticks, commanding 0 V (limp-home)",
+                    f"level-2 monitor: {monitor.fault} confirmed at tick {tick}; "
+                    "power stage off until restart (limp-home)",
+                )
+                self.get_logger().error(self.health.message)
+                self.health.publish()
+        elif safe.fallback:
+            if not was_fallback:
+                timeout = self._estimate_age * self.period > self._input_timeout
+                cause = (
+                    f"communication timeout (no estimate for {self._estimate_age} ticks)"
+                    if timeout
+                    else f"no valid input for {safe.fallback_ticks} ticks"
+                )
+                self.health.set(
+                    ERROR,
+                    f"fallback at tick {tick}: {cause}, power stage off, 0 V (limp-home)",
                 )
                 self.get_logger().error(self.health.message)
                 self.health.publish()
@@ -174,7 +236,8 @@ def main(argv=None) -> int:
     return node_main(
         "etv-controller",
         __doc__,
-        ["gains_file", "params", *SPECS, "lockstep", "rate_hz"],
+        ["gains_file", "params", *SPECS, *("monitor." + k for k in MONITOR_SPECS)]
+        + ["lockstep", "rate_hz"],
         ControllerNode,
         argv,
     )

@@ -11,10 +11,17 @@ non-finite, a command beyond the supply is clamped to it (counted).
 Sensor-fault detection (:mod:`etv_observer.residual`, ``residual.*``
 parameters): the residual of the measured angle against the a-priori
 prediction, debounced by an up/down counter; once confirmed, the fault is
-latched, reported as ERROR on ``/diagnostics`` with the counters, and the
-estimates are published as NaN so the controller falls back to its safe
-command. In realtime a command older than ``command_timeout`` is taken as
-0 V, which is what the plant's watchdog applies. ``strategy`` (read-only) is ``nuio`` (default) or
+reported as ERROR on ``/diagnostics`` with the counters and the estimates are
+published as NaN so the controller falls back to its safe command; it heals after
+``residual.heal_ticks`` good ticks (WARN), and the ``residual.max_confirmations``-th
+confirmation latches it until restart. ``/etv/power_stage`` (lag one tick, as the
+command) tells it when the bridge is off (no current: the model sees the back-EMF
+as the command) or braking
+(0 V). In realtime a command older than ``command_timeout`` is taken as the
+bridge off, which is what the plant's watchdog does. The commands pass the same
+command authority as the plant's (:mod:`etv_ros.authority`), so the observer models
+the commands the plant follows, not an intruder's. ``strategy`` (read-only) is
+``nuio`` (default) or
 ``switched-uio``: the switched-system baseline's per-mode UIO, designed at
 start-up for ``params``, on the same topics.
 """
@@ -31,6 +38,7 @@ from etv_core import contract
 from etv_design.synthesis import loop_gains
 from etv_observer.residual import MonitoredObserver, ResidualConfig
 from etv_observer.strategies import OBSERVER_STRATEGIES, make_observer
+from etv_ros.authority import CommandAuthority
 from etv_ros.diagnostics import ERROR, OK, WARN, Health
 from etv_ros.loop import Input, TickLoop, declare_loop_params, loop_overrides
 from etv_ros.node_gains import gains_from_node
@@ -46,6 +54,12 @@ RESIDUAL_SPECS = {
     "decrement": Spec("counter step per good tick", 0, 1000000, True),
     "range_margin": Spec(
         "angles beyond the plate's travel by more than this are invalid [rad]", 1e-6, 10.0, True
+    ),
+    "heal_ticks": Spec(
+        "good ticks in a row that heal a confirmed fault, 0 = never", 0, 10**9, True
+    ),
+    "max_confirmations": Spec(
+        "the confirmation that latches the fault until restart", 1, 1000000, True
     ),
 }
 
@@ -93,7 +107,7 @@ class ObserverNode(Node):
         self._command_age = 0
         plate = gains.reduced_params()
         self.observer = MonitoredObserver(
-            core, self.residual, (plate.theta_min, plate.theta_max), plate.v_supply
+            core, self.residual, (plate.theta_min, plate.theta_max), plate.v_supply, -plate.a32
         )
         qos = topic_qos()
         self._angle = self.create_publisher(
@@ -103,18 +117,42 @@ class ObserverNode(Node):
             Float64, contract.relative(contract.ESTIMATE_VELOCITY), qos
         )
         self.health = Health(self, "etv_observer")
-        self.loop = TickLoop(
-            self,
-            self._step,
-            [Input(contract.ANGLE, lag=0), Input(contract.VOLTAGE, lag=1)],
-            self.period,
-            lockstep,
+        self.declare_parameter(
+            "power_stage_input",
+            True,
+            ParameterDescriptor(
+                description="follow /etv/power_stage (lockstep: wait for it as for the "
+                "command); false: the bridge is taken to drive the command",
+                read_only=True,
+            ),
         )
+        # the plant's command authority, so that this node sees the commands the plant follows
+        self.authority = {
+            t: CommandAuthority(self, t) for t in (contract.VOLTAGE, contract.POWER_STAGE)
+        }
+        inputs = [
+            Input(contract.ANGLE, lag=0),
+            Input(contract.VOLTAGE, lag=1, gate=self.authority[contract.VOLTAGE].accept),
+        ]
+        if self.get_parameter("power_stage_input").value:
+            inputs.append(
+                Input(
+                    contract.POWER_STAGE,
+                    lag=1,
+                    default=contract.POWER_STAGE_DRIVE,
+                    gate=self.authority[contract.POWER_STAGE].accept,
+                )
+            )
+        self.loop = TickLoop(self, self._step, inputs, self.period, lockstep)
         self.health.watch(self.loop)
 
     def _step(self, tick: int, inputs) -> None:
         loop, obs = self.loop, self.observer
         u = inputs[contract.VOLTAGE]
+        stage = inputs.get(contract.POWER_STAGE, contract.POWER_STAGE_DRIVE)
+        if stage == contract.POWER_STAGE_BRAKE:
+            u = 0.0
+        off = stage not in (contract.POWER_STAGE_DRIVE, contract.POWER_STAGE_BRAKE)
         samples = 1
         if not loop.lockstep:
             if loop.received[contract.ANGLE] == 0:  # no angle yet: no estimate (NaN)
@@ -125,11 +163,11 @@ class ObserverNode(Node):
             samples = loop.fresh[contract.ANGLE]
             self._command_age = 0 if loop.fresh[contract.VOLTAGE] else self._command_age + 1
             if self._command_age * self.period > self._command_timeout:
-                u = 0.0  # the plant's watchdog drives 0 V by now
+                off = True  # the plant's watchdog has opened the bridge by now
                 self.health.count("command_timeout_ticks")
         before = obs.rejected
         was_latched = obs.latched
-        x = obs.update(self.period if tick > 0 else 0.0, inputs[contract.ANGLE], u, samples)
+        x = obs.update(self.period if tick > 0 else 0.0, inputs[contract.ANGLE], u, samples, off)
         publish_float(self._angle, float(x[0]))
         publish_float(self._velocity, float(x[1]))
         m = obs.monitor
@@ -137,6 +175,9 @@ class ObserverNode(Node):
         c["rejected_inputs"] = obs.rejected
         c["clamped_commands"] = obs.clamped
         c["sensor_fault"] = int(m.latched)
+        c["residual.confirmations"] = m.confirmations
+        c["residual.heals"] = m.heals
+        c["residual.permanent"] = int(m.permanent)
         c["residual.counter"] = m.counter
         c["residual.bad_ticks"] = m.bad_ticks
         c["residual.non_finite"] = m.non_finite
@@ -152,10 +193,23 @@ class ObserverNode(Node):
                     f"at {m.config.limit} ({m.bad_ticks} bad ticks: residual "
                     f"beyond {m.config.threshold:g} rad, {m.non_finite} "
                     f"non-finite, {m.out_of_range} out-of-range angles); "
-                    "estimates withheld (NaN)",
+                    + (
+                        "latched until restart (confirmation "
+                        f"{m.confirmations} of {m.config.max_confirmations})"
+                        if m.permanent
+                        else f"estimates withheld (NaN) until {m.config.heal_ticks} good ticks"
+                    ),
                 )
                 self.get_logger().error(self.health.message)
                 self.health.publish()
+        elif was_latched:
+            self.health.set(
+                WARN,
+                f"sensor fault healed at tick {tick} after {m.config.heal_ticks} good ticks "
+                f"(confirmation {m.confirmations} of {m.config.max_confirmations})",
+            )
+            self.get_logger().warning(self.health.message)
+            self.health.publish()
         elif obs.rejected != before:
             self.health.set(WARN, "non-finite or out-of-range inputs rejected; estimate held")
         elif self.health.level != OK and tick % 1000 == 0:
@@ -175,6 +229,7 @@ def main(argv=None) -> int:
             "params",
             "strategy",
             *("residual." + k for k in RESIDUAL_SPECS),
+            "power_stage_input",
             "lockstep",
             "rate_hz",
         ],

@@ -2,9 +2,17 @@
 
 Subscribes ``/etv/voltage``, steps the plant core once per tick and publishes
 ``/etv/angle`` (sensor model applied) and the ``/etv/truth/*`` topics. A
-non-finite command is rejected (the last valid one is held) and counted; no
-command for longer than ``watchdog_timeout`` drives 0 V, so the spring returns
-the plate to limp-home. A command beyond the supply is clamped by the bridge
+non-finite command is rejected (the last valid one is held) and counted. The
+command reaches the motor through the power stage (:mod:`etv_plant.power_stage`):
+``/etv/power_stage`` (the controller's request, lag one tick as the command)
+selects drive, brake or off; no command for longer than ``watchdog_timeout``
+switches the bridge off, so the spring alone returns the plate to limp-home.
+Command authority (:mod:`etv_ros.authority`): both topics are followed from one
+publisher only (the first, or the node ``command_source`` names) and only while
+it is alone on the topic; while another publisher is there every message is
+rejected and counted (``rejected_foreign_commands``), the watchdog opens the
+bridge, and the plant reports ERROR naming the intruder. A command beyond the
+supply is clamped by the bridge
 and counted. Faults (``fault.*``, :mod:`etv_plant.faults`: stuck sensor,
 offset, noise burst, dropout as NaN angles, actuator loss) are injected at
 their times and counted on ``/diagnostics`` (``injected.*``). Physical,
@@ -27,6 +35,9 @@ from etv_core import contract
 from etv_core.parameters import PhysicalParams
 from etv_plant.faults import FaultInjector, Faults
 from etv_plant.plant import Disturbances, Sensor, ThrottlePlant
+from etv_plant.power_stage import CODE_OF, DRIVE, OFF, state_of
+from etv_plant.sensors import SecondSensor, SecondSensorReader
+from etv_ros.authority import CommandAuthority
 from etv_ros.diagnostics import ERROR, OK, WARN, Health
 from etv_ros.loop import Input, TickLoop, declare_loop_params, loop_overrides
 from etv_ros.node_params import DataclassParams, Spec
@@ -75,6 +86,13 @@ SENSOR_SPECS = {
     "seed": Spec("seed of the sensor noise", read_only=True),
 }
 
+SENSOR2_SPECS = {
+    "noise_std": Spec("sensor 2 noise std [rad]", 0.0, 1.0, True),
+    "resolution": Spec("sensor 2 resolution [rad], 0 = ideal", 0.0, 1.0, True),
+    "offset": Spec("sensor 2 offset [rad]", -1.0, 1.0, True),
+    "seed": Spec("seed of the sensor 2 noise", read_only=True),
+}
+
 FAULT_SPECS = {
     "sensor_stuck_time": Spec(
         "angle sensor stuck from this time on [s], < 0 = off", read_only=True
@@ -92,6 +110,13 @@ FAULT_SPECS = {
         "start of an actuator loss (0 V applied) [s], < 0 = off", read_only=True
     ),
     "actuator_loss_duration": Spec("actuator loss duration [s]", read_only=True),
+    "sensor2_offset_time": Spec("sensor 2 offset from this time on [s], < 0 = off", read_only=True),
+    "sensor2_offset_value": Spec("sensor 2 offset [rad]", read_only=True),
+    "drive_short_time": Spec(
+        "start of a shorted driver (fixed voltage applied) [s], < 0 = off", read_only=True
+    ),
+    "drive_short_duration": Spec("shorted driver duration [s]", read_only=True),
+    "drive_short_value": Spec("voltage the shorted driver applies [V]", read_only=True),
     "seed": Spec("seed of the noise burst", read_only=True),
 }
 
@@ -129,13 +154,17 @@ class PlantNode(Node):
         self.sensor = DataclassParams(
             self, sensor or Sensor(), SENSOR_SPECS, prefix="sensor."
         ).value
+        self.sensor2 = DataclassParams(self, SecondSensor(), SENSOR2_SPECS, prefix="sensor2.").value
+        self._sensor2 = SecondSensorReader(
+            self.sensor2, self.physical.theta_min, self.physical.theta_max
+        )
         self.faults = DataclassParams(self, faults or Faults(), FAULT_SPECS, prefix="fault.").value
         self.injector = FaultInjector(self.faults)
         self.declare_parameter(
             "watchdog_timeout",
             float(watchdog_timeout),
             ParameterDescriptor(
-                description="without a voltage command for this long the plant applies 0 V [s]",
+                description="without a voltage command for this long the power stage goes off [s]",
                 floating_point_range=[FloatingPointRange(from_value=0.0, to_value=10.0, step=0.0)],
             ),
         )
@@ -160,8 +189,14 @@ class PlantNode(Node):
         qos = topic_qos()
         topics = (contract.ANGLE,) + contract.TRUTH_TOPICS
         self._pubs = [self.create_publisher(Float64, contract.relative(t), qos) for t in topics]
+        self._sensor_pubs = [
+            self.create_publisher(Float64, contract.relative(t), qos)
+            for t in (contract.SENSOR_1, contract.SENSOR_2, contract.POWER_STAGE_STATUS)
+        ]
         self.health = Health(self, "etv_plant")
         self._command = 0.0
+        self._commanded = False  # a finite command has arrived
+        self._watchdog = False
         self._silent_ticks = 0
         self.declare_parameter(
             "wait_for_command",
@@ -173,13 +208,50 @@ class PlantNode(Node):
             ),
         )
         required = self.get_parameter("wait_for_command").value
-        self.loop = TickLoop(
-            self,
-            self._step,
-            [Input(contract.VOLTAGE, lag=1, required=required)],
-            self.period,
-            lockstep,
+        self.declare_parameter(
+            "power_stage_input",
+            True,
+            ParameterDescriptor(
+                description="follow the controller's /etv/power_stage request (lockstep: "
+                "wait for it as for the command); false: drive unless the watchdog trips",
+                read_only=True,
+            ),
         )
+        self.declare_parameter(
+            "command_source",
+            "",
+            ParameterDescriptor(
+                description="the one node (/namespace/name) whose commands are accepted; "
+                "empty: the first publisher",
+                read_only=True,
+            ),
+        )
+        source = self.get_parameter("command_source").value
+        self.authority = {
+            t: CommandAuthority(self, t, source)  # the name the input subscribes
+            for t in (contract.VOLTAGE, contract.POWER_STAGE)
+        }
+        self._intruders_reported = 0
+        inputs = [
+            Input(
+                contract.VOLTAGE,
+                lag=1,
+                required=required,
+                gate=self.authority[contract.VOLTAGE].accept,
+            )
+        ]
+        if self.get_parameter("power_stage_input").value:
+            inputs.append(
+                Input(
+                    contract.POWER_STAGE,
+                    lag=1,
+                    default=contract.POWER_STAGE_DRIVE,
+                    required=required,
+                    gate=self.authority[contract.POWER_STAGE].accept,
+                )
+            )
+        self._requested = DRIVE
+        self.loop = TickLoop(self, self._step, inputs, self.period, lockstep)
         self.health.watch(self.loop)
 
     def _on_watchdog_set(self, params) -> SetParametersResult:
@@ -196,23 +268,36 @@ class PlantNode(Node):
             if u is None:
                 pass  # lockstep without a controller: nothing to apply
             elif math.isfinite(u):
-                self._command = u
+                self._command, self._commanded = u, True
                 if abs(u) > self.physical.v_supply:
                     self.health.count("clamped_commands")  # the bridge saturates it
             else:
                 self.health.count("rejected_commands")
         else:
             self._silent_ticks += 1
+        code = inputs.get(contract.POWER_STAGE)
+        if code is not None:
+            self._requested = state_of(code) or OFF  # an unknown request: the safe state
+            if state_of(code) is None:
+                self.health.count("rejected_power_stage_requests")
         timeout = self._watchdog_timeout
         watchdog = self._silent_ticks * self.period > timeout
         if watchdog:
             self.health.count("watchdog_ticks")
-        u = 0.0 if watchdog else self._command
+            if self._commanded and not self._watchdog:  # not before the first command
+                self.health.count("watchdog_trips")
+        self._watchdog = watchdog
+        stage = OFF if watchdog else self._requested
+        self.plant.power_stage.set(stage)
+        if stage != DRIVE:
+            self.health.count(f"power_stage_{stage}_ticks")
+        u = self._command
         if tick > 0:
             u = self.injector.voltage((tick - 1) * self.period, u)
         self.plant.step(self.period if tick > 0 else 0.0, u)
         out = self.plant.sample()
         y = self.injector.measure(tick * self.period, out.angle_measured)
+        y2 = self.injector.measure2(tick * self.period, self._sensor2.read(out.theta))
         if self.faults.any:
             for name, n in self.injector.ticks.items():
                 if n:
@@ -221,13 +306,37 @@ class PlantNode(Node):
             self._pubs, (y, out.theta, out.omega, out.current, out.voltage_applied, out.disturbance)
         ):
             publish_float(pub, value)
-        if watchdog:
-            self.health.set(ERROR, "watchdog: no voltage command, driving 0 V")
+        for pub, value in zip(self._sensor_pubs, (y, y2, CODE_OF[stage])):
+            publish_float(pub, value)
+        foreign = sum(a.rejected for a in self.authority.values())
+        if foreign:
+            self.health.counters["rejected_foreign_commands"] = foreign
+        if foreign and any(a.contested and a.intruders for a in self.authority.values()):
+            self._report_intruders(foreign)
+        elif watchdog:
+            self.health.set(ERROR, "watchdog: no voltage command, power stage off")
+        elif foreign:
+            self._report_intruders(foreign)
         elif self.health.counters.get("rejected_commands"):
             self.health.set(WARN, "non-finite voltage commands rejected")
         else:
             self.health.set(OK, "ok")
         self.health.maybe_publish(tick)
+
+    def _report_intruders(self, foreign: int) -> None:
+        a = self.authority[contract.VOLTAGE]
+        intruders = sorted({n for x in self.authority.values() for n in x.intruders})
+        self.health.set(
+            ERROR,
+            f"command authority: {foreign} commands rejected while another publisher was on "
+            f"the topic (intruders: {', '.join(intruders) or 'none'}); following only "
+            f"{a.owner or 'nobody (two publishers before the first command)'}, and only "
+            "while it publishes alone (meanwhile the watchdog opens the bridge)",
+        )
+        if len(intruders) > self._intruders_reported:
+            self._intruders_reported = len(intruders)
+            self.get_logger().error(self.health.message)
+            self.health.publish()
 
 
 def main(argv=None) -> int:
@@ -240,8 +349,17 @@ def main(argv=None) -> int:
         list(PHYSICAL_SPECS)
         + ["disturbance." + k for k in DISTURBANCE_SPECS]
         + ["sensor." + k for k in SENSOR_SPECS]
+        + ["sensor2." + k for k in SENSOR2_SPECS]
         + ["fault." + k for k in FAULT_SPECS]
-        + ["watchdog_timeout", "theta_init", "wait_for_command", "lockstep", "rate_hz"],
+        + [
+            "watchdog_timeout",
+            "theta_init",
+            "wait_for_command",
+            "power_stage_input",
+            "command_source",
+            "lockstep",
+            "rate_hz",
+        ],
         PlantNode,
         argv,
     )

@@ -172,11 +172,15 @@ class Recorder(Node):
             custom_data=custom,
         )
         self.bag_dir = self._writer.path
+        self.write_error: str | None = None  # the one line printed when writing failed
+        self.stop_on_error = False  # etv-record: print it and shut the context down
         self.counts: dict[str, int] = {t: 0 for t in self.topics}
         self.lost: dict[str, int] = {t: 0 for t in self.topics}
         self.polling = polling
         self.poll_period = float(poll_period)
-        self._single_publisher = set(contract.DATA_TOPICS) | {contract.CLOCK_TOPIC}
+        self._single_publisher = set(contract.DATA_TOPICS + contract.SAFETY_TOPICS) | {
+            contract.CLOCK_TOPIC
+        }
         self._last_seq: dict[str, int] = {}
         self._subs = {}
         self._thread = None
@@ -265,7 +269,11 @@ class Recorder(Node):
         else:
             now = self._now()
             entries = [(now, info["source_timestamp"], d) for d, info in taken]
-        self._writer.add_messages(channel, entries)
+        try:
+            self._writer.add_messages(channel, entries)
+        except OSError as exc:  # disk full, I/O error
+            self._failed(exc)
+            return
         if self._live is not None:
             for log_time, _, data in entries:
                 self._live.offer(topic, data, log_time)
@@ -376,7 +384,32 @@ class Recorder(Node):
 
     def flush(self) -> None:
         """Push everything recorded so far to disk (no-op once closed)."""
-        self._writer.flush()
+        try:
+            self._writer.flush()
+        except OSError as exc:
+            self._failed(exc)
+
+    def _failed(self, exc: OSError) -> None:
+        """Writing failed (disk full, I/O error): stop recording, say so in one line, keep
+        what is on disk (``etv-bag reindex`` rebuilds its index); ``etv-record`` then
+        exits 1, ``etv-run`` stops the run."""
+        self._writer.closed = True  # no summary: it could not be written either
+        if not self.polling:
+            self._flush_timer.cancel()
+        try:
+            self._writer._stream.close()
+        except OSError:
+            pass  # what was buffered is lost; what was flushed stays
+        self.write_error = (
+            f"cannot write {self.bag_dir / self._writer.file_name}: "
+            f"{exc.strerror or exc}; recording stopped after {self.recorded()} messages, "
+            f"the bag keeps what was flushed (etv-bag reindex {self.bag_dir} rebuilds it)"
+        )
+        if self.stop_on_error:
+            import rclpy
+
+            print(f"etv-record: error: {self.write_error}", file=sys.stderr, flush=True)
+            rclpy.try_shutdown(context=self.context)
 
     def close(self) -> None:
         """Stop polling, take what is left, finalise the bag (summary, footer, final
@@ -493,9 +526,11 @@ def main(argv: list[str] | None = None) -> int:
             print(f"error: {exc}", file=sys.stderr)
             return 2
         print(f"etv-record: Foxglove live view on {live.url}", file=sys.stderr)
-    try:
-        return run_node(
-            lambda _args: Recorder(
+    made = []
+
+    def make(_args):
+        made.append(
+            Recorder(
                 out,
                 topics=topics,
                 use_sim_time=True if opts.use_sim_time else None,
@@ -504,13 +539,17 @@ def main(argv: list[str] | None = None) -> int:
                 custom_data=custom,
                 live=live,
                 polling=True,
-            ),
-            argv,
-            spin=Recorder.poll_until,
+            )
         )
+        made[0].stop_on_error = True
+        return made[0]
+
+    try:
+        code = run_node(make, argv, spin=Recorder.poll_until)
     finally:
         if live is not None:
             live.close()
+    return 1 if code == 0 and made and made[0].write_error else code
 
 
 if __name__ == "__main__":

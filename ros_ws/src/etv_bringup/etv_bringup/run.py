@@ -7,6 +7,12 @@ Layouts: ``--processes one`` (every node in this process, one executor),
 controller together in a second process) and ``--processes many`` (each node its own
 process, started from its entry point with a generated ``--params-file``, as a user
 would).
+
+Exit status: 0 only for a run that ended healthy; otherwise the sum of 4 (a
+fault latched), 8 (the controller fell back), 16 (the plant's watchdog tripped),
+32 (samples lost) and 64 (commands from a foreign publisher rejected); 1: no
+metrics, 2: the run could not be done, 130: interrupted. The summary's
+``health:`` line says which (:mod:`etv_bringup.verdict`).
 """
 
 from __future__ import annotations
@@ -45,6 +51,10 @@ _OUTPUT = {
 START_TIMEOUT = 30.0  # [s] for discovery of every node
 STALL_TIMEOUT = 10.0  # [s] a lockstep tick that takes longer aborts the run
 SPIN_SLICE = 0.25  # [s] the lockstep drive loop checks progress and the processes this often
+MAX_DURATION = 3600.0  # [s] simulated; about 3.6 GB of bag at 1 kHz
+BYTES_PER_MESSAGE = 62  # measured: a 3 s realtime bag held 33962 messages in 2.10 MB
+GUARD_SETTLE = 0.2  # [s] discovery window before tick 0 for another run's publishers
+GUARD_PERIOD = 0.1  # [s] the domain is checked for foreign publishers this often
 
 
 class RunError(RuntimeError):
@@ -192,6 +202,41 @@ class _Progress:
             print(file=sys.stderr)
 
 
+class _DomainGuard:
+    """Stops the run once a contract topic has a publisher that is not this run's."""
+
+    def __init__(self, node, scenario: Scenario, domain_id: int, recorder=None):
+        from etv_core import contract
+
+        produced = _produced_topics(scenario)
+        self._node, self._domain, self._recorder = node, domain_id, recorder
+        self._own = {t: int(t in produced) for t in contract.DATA_TOPICS + contract.SAFETY_TOPICS}
+        self._next = 0.0
+
+    def settle(self, executor) -> None:
+        """Before tick 0: give another run's endpoints time to be discovered, then check."""
+        end = time.monotonic() + GUARD_SETTLE
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.02)
+        self(force=True)
+
+    def __call__(self, force: bool = False) -> None:
+        from etv_ros.domains import foreign_publishers
+
+        if self._recorder is not None and self._recorder.write_error:
+            raise RunError(self._recorder.write_error)  # disk full: the bag cannot grow
+        now = time.monotonic()
+        if not force and now < self._next:
+            return
+        self._next = now + GUARD_PERIOD
+        found = foreign_publishers(self._node, self._own)
+        if found:
+            raise RunError(
+                f"ROS_DOMAIN_ID {self._domain} is not this run's alone: {found[0]}; "
+                "stop the other run, or use --isolate or another --domain-id"
+            )
+
+
 def _wait_matched(executor, nodes, deadline: float) -> None:
     """Spin until every publisher of the in-process nodes is matched to all its readers."""
     wanted = {}
@@ -296,17 +341,24 @@ def run_in_process(
                 _wait_remote(
                     executor, nodes + [master], master, recorder, scenario, remote, deadline, far
                 )
+            guard = _DomainGuard(master, scenario, domain_id, recorder)
+            guard.settle(executor)
             t0, cpu0 = time.monotonic(), time.process_time()
-            ticks = _drive_lockstep(executor, master, show, alive)
+            ticks = _drive_lockstep(
+                executor, master, show, alive, guard=guard, explain=lambda: _intruders(nodes)
+            )
         else:
             _wait_matched(executor, nodes, deadline)
             if far:
                 _wait_remote(executor, nodes, None, recorder, scenario, remote, deadline, far)
+            guard = _DomainGuard(recorder, scenario, domain_id, recorder)
+            guard.settle(executor)
             t0, cpu0 = time.monotonic(), time.process_time()
             end, never = t0 + scenario.duration, Future()
             while (left := end - time.monotonic()) > 0:
                 executor.spin_until_future_complete(never, timeout_sec=min(SPIN_SLICE, left))
                 alive()
+                guard()
                 show(time.monotonic() - t0)
             ticks = None
         wall, cpu = time.monotonic() - t0, time.process_time() - cpu0
@@ -454,19 +506,37 @@ def _init(ctx, domain_id: int, ros_args: list[str] = ()) -> None:
     )
 
 
-def _drive_lockstep(executor, master, show, check=lambda: None) -> int:
+def _intruders(nodes) -> str:
+    """Why an in-process lockstep run may have stalled: commands the plant rejected."""
+    for node in nodes:
+        for authority in getattr(node, "authority", {}).values():
+            if authority.intruders:
+                return (
+                    f": the plant rejected {authority.rejected} messages on {authority.topic} "
+                    f"while {', '.join(authority.intruders)} published there too (another run "
+                    "on this domain? use --isolate)"
+                )
+    return ""
+
+
+def _drive_lockstep(
+    executor, master, show, check=lambda: None, guard=lambda: None, explain=lambda: ""
+) -> int:
     """Start the clock and spin until every tick is answered; ``check`` runs while a tick
-    is pending (e.g. that the node processes are alive). Returns the ticks answered."""
+    is pending (e.g. that the node processes are alive), ``guard`` on every spin (it
+    rate-limits itself), ``explain`` adds the likely cause to a stall. Returns the ticks
+    answered."""
     master.start()
     last, last_change = -1, time.monotonic()
     while not master.done:  # callbacks run in rclpy's C++ loop; back here every SPIN_SLICE
         executor.spin_until_future_complete(master.finished, timeout_sec=SPIN_SLICE)
+        guard()
         if master.answered != last:
             last, last_change = master.answered, time.monotonic()
         else:
             check()
             if time.monotonic() - last_change > STALL_TIMEOUT:
-                raise RunError(f"lockstep stalled at tick {master.answered}")
+                raise RunError(f"lockstep stalled at tick {master.answered}{explain()}")
         show(master.sim_time)
     return master.answered
 
@@ -591,13 +661,18 @@ def run_processes(
             settle = time.monotonic() + 1.0  # let the nodes match each other too
             while time.monotonic() < settle:
                 executor.spin_once(timeout_sec=0.05)
+            guard = _DomainGuard(master, scenario, domain_id)
+            guard(force=True)
             t0 = time.monotonic()
-            ticks = _drive_lockstep(executor, master, show, lambda: _check_alive(procs))
+            ticks = _drive_lockstep(
+                executor, master, show, lambda: _check_alive(procs), guard=guard
+            )
         else:
             watcher = rclpy.create_node("etv_run_watch", context=ctx)
             executor.add_node(watcher)
             # every publisher up, and the recorder subscribed to every data topic
             wanted = [contract.ANGLE] + [_OUTPUT[n] for n in scenario.nodes if n in _OUTPUT]
+            wanted = [contract.relative(t) for t in wanted]
             while not all(
                 watcher.count_publishers(t) >= 1 and watcher.count_subscribers(t) >= 1
                 for t in wanted
@@ -609,9 +684,12 @@ def run_processes(
             settle = time.monotonic() + 1.0  # let the nodes match each other too
             while time.monotonic() < settle:
                 executor.spin_once(timeout_sec=0.05)
+            guard = _DomainGuard(watcher, scenario, domain_id)
+            guard(force=True)
             t0 = time.monotonic()
             while time.monotonic() - t0 < scenario.duration:
                 _check_alive(procs)
+                guard()
                 executor.spin_once(timeout_sec=0.05)
                 show(time.monotonic() - t0)
             ticks = int(scenario.duration * scenario.rate_hz)
@@ -659,11 +737,13 @@ def _wait_recorded(out: Path, ticks: int, scenario: Scenario, timeout: float = 1
 def _produced_topics(scenario: Scenario) -> list[str]:
     from etv_core import contract
 
-    out = [contract.ANGLE, *contract.TRUTH_TOPICS]
+    out = [contract.ANGLE, *contract.TRUTH_TOPICS, contract.SENSOR_1, contract.SENSOR_2]
+    out.append(contract.POWER_STAGE_STATUS)
     return (
         out
         + [_OUTPUT[n] for n in scenario.nodes if n in _OUTPUT]
         + ([contract.ESTIMATE_VELOCITY] if "observer" in scenario.nodes else [])
+        + ([contract.POWER_STAGE] if "controller" in scenario.nodes else [])
     )
 
 
@@ -717,6 +797,37 @@ def _stop(procs, timeout: float = 10.0) -> None:
             p.wait()
 
 
+def bag_estimate(scenario: Scenario) -> int:
+    """Bytes a run of ``scenario`` records: every produced topic and /diagnostics per tick."""
+    return int(
+        scenario.duration
+        * scenario.rate_hz
+        * (len(_produced_topics(scenario)) + 1)
+        * BYTES_PER_MESSAGE
+    )
+
+
+def check_duration(scenario: Scenario, out: Path | None) -> None:
+    """Refuse a duration beyond :data:`MAX_DURATION`, or a bag the disk cannot hold."""
+    import shutil
+
+    need = bag_estimate(scenario)
+    if not scenario.duration <= MAX_DURATION:
+        raise ValueError(
+            f"duration {scenario.duration:g} s is beyond the limit of {MAX_DURATION:g} s "
+            f"(the bag would need about {need / 1e9:.3g} GB at {BYTES_PER_MESSAGE} bytes per "
+            "message); split the run"
+        )
+    where = Path(out) if out is not None else Path("bags")
+    while not where.exists():
+        where = where.parent
+    free = shutil.disk_usage(where).free
+    if need > free:
+        raise ValueError(
+            f"the bag needs about {need / 1e6:.0f} MB but {where} has {free / 1e6:.0f} MB free"
+        )
+
+
 def default_out(scenario: Scenario, mode: str) -> Path:
     return Path("bags") / f"{scenario.name}-{mode}-{time.strftime('%Y%m%d-%H%M%S')}"
 
@@ -749,7 +860,12 @@ def build_parser() -> argparse.ArgumentParser:
         "is optional) instead of the scenario's reference; the run lasts until its last time "
         "unless --duration is given. Angles must lie within the plant's stops",
     )
-    parser.add_argument("--duration", type=float, help="override the scenario's duration [s]")
+    parser.add_argument(
+        "--duration",
+        type=float,
+        help=f"override the scenario's duration [s], at most {MAX_DURATION:g} s; the full "
+        "loop records about 1 MB per simulated second at 1 kHz (checked against free disk)",
+    )
     parser.add_argument("--seed", type=int, help="override the scenario's seed")
     parser.add_argument(
         "--controller",
@@ -765,7 +881,16 @@ def build_parser() -> argparse.ArgumentParser:
         "--domain-id",
         type=int,
         default=int(os.environ.get("ROS_DOMAIN_ID", "0") or 0),
-        help="ROS domain id (default $ROS_DOMAIN_ID or 0)",
+        help="ROS domain id (default $ROS_DOMAIN_ID or 0); the run stops if another "
+        "run publishes on it",
+    )
+    parser.add_argument(
+        "--isolate",
+        nargs="?",
+        const="1-100",
+        metavar="LO-HI",
+        help="run on a domain id no other run on this host holds (domain_coordinator), "
+        "from LO-HI (default 1-100); printed at start",
     )
     parser.add_argument(
         "--namespace",
@@ -855,17 +980,29 @@ def main(argv: list[str] | None = None) -> int:
     if not 0 <= opts.domain_id <= 232:
         parser.error("--domain-id must be in 0..232")
     signal.signal(signal.SIGTERM, _interrupt)  # stop like Ctrl-C: close the bag
+    reservation = None
     try:
         scenario = load_scenario(opts.scenario).with_overrides(opts.duration, opts.seed)
         if opts.reference is not None:
             scenario = scenario.with_reference_file(opts.reference, opts.duration)
         if opts.controller is not None:
             scenario = with_controller(scenario, opts.controller)
+        check_duration(scenario, opts.out)
         print(
             f"etv-run: {scenario.name} ({scenario.description}), {opts.mode}, "
             f"processes={opts.processes}, {scenario.duration:g} s, seed {scenario.seed}",
             file=sys.stderr,
         )
+        if opts.isolate is not None:
+            from etv_ros.domains import parse_range, reserve_domain
+
+            reservation = reserve_domain(parse_range(opts.isolate), os.getpid())
+            opts.domain_id = reservation.domain_id
+            print(
+                f"etv-run: isolated on ROS_DOMAIN_ID={opts.domain_id} "
+                f"(attach tools with ROS_DOMAIN_ID={opts.domain_id})",
+                file=sys.stderr,
+            )
         result = run(
             scenario,
             opts.mode,
@@ -879,21 +1016,28 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("\netv-run: interrupted; the bag holds what was recorded until then", file=sys.stderr)
         return 130
-    except (ValueError, OSError, RunError) as exc:
+    except (ValueError, OSError, RuntimeError) as exc:  # RunError, no free domain
         print(f"etv-run: error: {exc}", file=sys.stderr)
         return 2
+    finally:
+        if reservation is not None:
+            reservation.release()
     print(
         f"bag: {result.bag}  ({result.ticks} ticks, {result.sim_time:.2f} s in "
         f"{result.wall_time:.2f} s wall, {result.speed:.2f} x real time)"
     )
     from etv_bringup.summary import summarise
 
+    expected = None
+    if result.mode == "lockstep":
+        expected = {t: result.ticks for t in _produced_topics(scenario)}
     try:
-        print(summarise(result.bag, plots=not opts.no_plots))
+        text, code = summarise(result.bag, plots=not opts.no_plots, expected=expected)
     except ValueError as exc:
         print(f"etv-run: no metrics for this bag: {exc}", file=sys.stderr)
         return 1
-    return 0
+    print(text)
+    return code
 
 
 if __name__ == "__main__":

@@ -58,6 +58,9 @@ class Input:
     lag: int = 0
     default: float = 0.0
     required: bool = True
+    gate: Callable[[], bool] | None = None
+    """``gate()`` False drops the message before it is counted or queued
+    (:class:`etv_ros.authority.CommandAuthority`)."""
 
 
 StepFn = Callable[[int, Mapping[str, float]], None]
@@ -154,7 +157,8 @@ class TickLoop:
             self.timing = TickTiming(self.period, timer_next_release(self._timer))
 
     def _make_cb(self, topic: str):
-        lag = next(i.lag for i in self._inputs if i.topic == topic)
+        inp = next(i for i in self._inputs if i.topic == topic)
+        lag = inp.lag
 
         def cb(data: bytes) -> None:  # raw: the CDR bytes, no Float64 object built
             value = float64_value(data)
@@ -169,7 +173,14 @@ class TickLoop:
                     self.extra[topic] += 1
                 self._latest[topic] = value
 
-        return cb
+        if inp.gate is None:
+            return cb
+
+        def gated(msg: Float64) -> None:
+            if inp.gate():
+                cb(msg)
+
+        return gated
 
     def _on_timer(self) -> None:
         timing = self.timing

@@ -64,7 +64,7 @@
    <use_header_stamp value="false"/>
    <discard_large_arrays value="true"/>
    <max_array_size value="100"/>
-   <selected_topics value="/etv/reference;/etv/angle;/etv/voltage;/etv/estimate/angle;/etv/estimate/velocity;/etv/truth/angle;/etv/truth/velocity;/etv/truth/current;/etv/truth/voltage_applied;/etv/truth/disturbance;/diagnostics"/>
+   <selected_topics value="/etv/reference;/etv/angle;/etv/voltage;/etv/estimate/angle;/etv/estimate/velocity;/etv/truth/angle;/etv/truth/velocity;/etv/truth/current;/etv/truth/voltage_applied;/etv/truth/disturbance;/etv/power_stage;/etv/power_stage/status;/etv/sensor_1;/etv/sensor_2;/diagnostics"/>
   </plugin>
  </Plugins>
  <previouslyLoaded_Datafiles/>
