@@ -20,7 +20,7 @@ class PIDController:
         self.config = config
         self.integral = 0.0
         self.derivative = 0.0
-        self._y_prev = None
+        self._y_prev: float | None = None
         self.u = 0.0
         self.rejected = 0
 

@@ -26,7 +26,7 @@ class ReferenceDerivatives:
         self.reset()
 
     def reset(self) -> None:
-        self._r = None
+        self._r: float | None = None
         self._v = 0.0
         self.edge = False
 

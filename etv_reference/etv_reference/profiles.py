@@ -210,4 +210,6 @@ class Reference:
         if c.kind == "ramp":
             travel = min(c.rate * max(t - c.start_time, 0.0), abs(c.amplitude))
             return c.offset + math.copysign(travel, c.amplitude)
+        if self.profile is None:  # only a csv reference gets here, and it has its profile
+            raise ParameterError(f"reference kind {c.kind!r} has no profile")
         return self.profile(t)

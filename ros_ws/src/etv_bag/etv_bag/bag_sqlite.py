@@ -48,8 +48,9 @@ def read_sqlite_file(file: Path, decode_all: bool, decode_float64, error) -> dic
     try:
         conn = sqlite3.connect(f"file:{file}?mode=ro", uri=True)
         try:
-            topics = conn.execute("SELECT id, name, type, serialization_format FROM topics")
-            topics = topics.fetchall()
+            topics = conn.execute(
+                "SELECT id, name, type, serialization_format FROM topics"
+            ).fetchall()
             definitions = _definitions(conn)
             rows = conn.execute(
                 "SELECT topic_id, timestamp, data FROM messages ORDER BY timestamp, id"

@@ -183,7 +183,7 @@ class Recorder(Node):
         }
         self._last_seq: dict[str, int] = {}
         self._subs = {}
-        self._thread = None
+        self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         self.error: BaseException | None = None  # what ended the polling thread, if anything
         if polling:
@@ -306,7 +306,7 @@ class Recorder(Node):
 
         # rclpy picks "with MessageInfo" from the signature; the executors then call
         # cb(msg, info) (SingleThreadedExecutor) or cb((msg, info)) (EventsExecutor, 7.1.6).
-        on_message.__signature__ = _WITH_INFO
+        on_message.__signature__ = _WITH_INFO  # type: ignore[attr-defined]
         return on_message
 
     def poll(self) -> int:
@@ -318,7 +318,8 @@ class Recorder(Node):
             if clocks:
                 sec, nanosec = _CLOCK_CDR.unpack_from(clocks[-1][0], 4)
                 self._sim_ns = sec * 1_000_000_000 + nanosec
-                self.get_clock().set_ros_time_override(Time(nanoseconds=self._sim_ns))
+                clock = self.get_clock()  # a ROSClock: use_sim_time
+                clock.set_ros_time_override(Time(nanoseconds=self._sim_ns))  # type: ignore[attr-defined]
                 if contract.CLOCK_TOPIC in self._subs:
                     self._record(contract.CLOCK_TOPIC, clocks)
         n = 0

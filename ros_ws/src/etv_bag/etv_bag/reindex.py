@@ -32,7 +32,10 @@ class ReindexError(ValueError):
 
 def _salvage(file: Path) -> tuple[dict, list, bool]:
     """(channel id -> (topic, type, qos), messages, had a footer) of one MCAP file."""
-    schemas, channels, messages, footer = {}, {}, [], False
+    schemas: dict = {}
+    channels: dict = {}
+    messages: list = []
+    footer = False
     with open(file, "rb") as stream:
         try:
             for record in StreamReader(stream).records:
@@ -65,7 +68,7 @@ def reindex(bag_dir) -> dict:
     channels, messages, footer = _salvage(file)
     if not channels:
         raise ReindexError(f"{str(file)!r}: cut before its first channel; nothing to recover")
-    custom = {}
+    custom: dict = {}
     try:
         info = yaml.safe_load((bag_dir / "metadata.yaml").read_text(encoding="utf-8"))
         custom = info["rosbag2_bagfile_information"].get("custom_data") or {}

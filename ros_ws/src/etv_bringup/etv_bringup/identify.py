@@ -270,6 +270,13 @@ class _CoefficientModel:
         return _lstsq([c[rows] for c in cols], self.target()[rows])
 
 
+def _current(record) -> np.ndarray:
+    """The record's current (only the --current fit reads it, after checking it is there)."""
+    if record.current is None:
+        raise IdentificationError("this fit needs the current; the record has none")
+    return record.current
+
+
 class _MechanicalModel(_CoefficientModel):
     """With the current measured: ``omega' = (Kt/J) i - (B/J) omega - ...`` (no lag)."""
 
@@ -278,7 +285,7 @@ class _MechanicalModel(_CoefficientModel):
     def columns(self, theta0: float, tau: float) -> list[np.ndarray]:
         s, k = self.sig, self.sig.kernel
         s_theta = k.apply(np.sign(s.y0 - theta0), k.g)
-        gi = k.apply(s.record.current, k.g)
+        gi = k.apply(_current(s.record), k.g)
         return [gi, -s.y1, -(s.y0 - theta0), -s_theta, -s.s_omega]
 
 
@@ -378,6 +385,7 @@ def identify(
     lo, hi = float(np.min(sig.y0[sig.moving])), float(np.max(sig.y0[sig.moving]))
     notes: list[str] = []
     viscous_share = nominal.B / (nominal.B + nominal.Kt * nominal.Kv / nominal.R)
+    model: _MechanicalModel | _CoefficientModel
     if use_current:
         model = _MechanicalModel(sig, 0.0, v_supply)
         tau0 = None
@@ -440,8 +448,8 @@ def _electrical(sig: _Signals, v_supply: float, mask: np.ndarray) -> dict:
     filtered by the kernel, on every window of ``mask`` (it holds at rest too)."""
     k, rec = sig.kernel, sig.record
     u = np.clip(rec.u, -v_supply, v_supply)
-    i = k.apply(rec.current, k.g)
-    i_next = np.append(i[1:], i[-1])
+    i = k.apply(_current(rec), k.g)
+    i_next: np.ndarray = np.append(i[1:], i[-1])
     omega = np.append(np.diff(sig.y0), 0.0) / k.dt  # interval means of the filtered speed
     (e, beta, gamma), _ = _lstsq([i[mask], k.apply(u, k.g)[mask], -omega[mask]], i_next[mask])
     if not 0.0 < e < 1.0 or beta <= 0.0:

@@ -64,7 +64,7 @@ def record_from_bag(
         y = np.interp(grid, t_y, y)
     else:
         grid = t_y.astype(float)
-    idx = np.searchsorted(t_u, grid, side="right") - 1
+    idx = np.asarray(np.searchsorted(t_u, grid, side="right")) - 1
     known = idx >= 0  # before the first voltage message nothing is known: start there
     if not known.any():
         raise IdentificationError(f"no {voltage_topic} message before the last angle sample")

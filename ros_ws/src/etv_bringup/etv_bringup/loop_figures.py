@@ -82,13 +82,13 @@ def loop_figures(
         "voltage_max": float(np.max(signals[contract.VOLTAGE])),
         "recovery": None,
     }
-    for key, est, truth in (
+    for name, est, truth in (
         ("observer_angle", contract.ESTIMATE_ANGLE, contract.TRUTH_ANGLE),
         ("observer_velocity", contract.ESTIMATE_VELOCITY, contract.TRUTH_VELOCITY),
     ):
         err = np.asarray(signals[est]) - np.asarray(signals[truth])
-        out[key + "_rms"] = float(np.sqrt(np.mean(err**2)))
-        out[key + "_max"] = float(np.max(np.abs(err)))
+        out[name + "_rms"] = float(np.sqrt(np.mean(err**2)))
+        out[name + "_max"] = float(np.max(np.abs(err)))
     if perturbation is not None and perturbation < t[-1]:
         later = t[find_edges(ref)]
         later = later[later > perturbation]

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
 
@@ -442,7 +443,7 @@ def bag_metrics(
     pubs = {n: bag.topics[n].publish_time for n in contract.DATA_TOPICS if n in bag.topics}
     if pubs:
         wall = [int(p[-1] - p[0]) for p in pubs.values() if p.size > 1]
-        timing = {"wall_duration_s": max(wall) * 1e-9 if wall else 0.0}
+        timing: dict[str, Any] = {"wall_duration_s": max(wall) * 1e-9 if wall else 0.0}
         if base == "index" and wall and max(wall) > 0:
             timing["realtime_factor"] = result["duration_s"] / (max(wall) * 1e-9)
         angle = bag.topics[contract.ANGLE]

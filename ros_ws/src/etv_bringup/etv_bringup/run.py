@@ -239,7 +239,7 @@ class _DomainGuard:
 
 def _wait_matched(executor, nodes, deadline: float) -> None:
     """Spin until every publisher of the in-process nodes is matched to all its readers."""
-    wanted = {}
+    wanted: dict = {}
     for node in nodes:
         for sub in node.subscriptions:
             wanted[sub.topic_name] = wanted.get(sub.topic_name, 0) + 1
@@ -362,7 +362,7 @@ def run_in_process(
                 show(time.monotonic() - t0)
             ticks = None
         wall, cpu = time.monotonic() - t0, time.process_time() - cpu0
-        cpu = None if far else cpu  # this process's CPU alone would mislead
+        cpu_used: float | None = None if far else cpu  # this process's alone would mislead
         published = _published_counts(nodes)
         if lockstep:
             published[contract.CLOCK_TOPIC] = master.published
@@ -382,7 +382,7 @@ def run_in_process(
             scenario.duration if lockstep else wall,
             wall,
             dict(recorder.counts),
-            cpu,
+            cpu_used,
         )
     finally:
         _stop(far)
@@ -490,7 +490,7 @@ def namespace_args(namespace: str, lockstep: bool) -> list[str]:
     return args + (["-r", f"/clock:={namespace}/clock"] if lockstep else [])
 
 
-def _init(ctx, domain_id: int, ros_args: list[str] = ()) -> None:
+def _init(ctx, domain_id: int, ros_args: tuple[str, ...] | list[str] = ()) -> None:
     """Init a private context (``ros_args`` apply to every node in it); Ctrl-C raises
     KeyboardInterrupt (rclpy's handler would only shut the context down and leave the
     run loop spinning)."""

@@ -35,8 +35,12 @@ time is resolved to."""
 STABLE_BAND = (0.1, 0.02)
 """A stable case ends (last 10 % of the run) within max(10 % of the reference's range,
 0.02 rad) of its reference: not diverged, not at a stop, not in limp-home."""
-PLANT_SIGNALS = (contract.REFERENCE, contract.TRUTH_ANGLE, contract.TRUTH_VELOCITY)
-PLANT_SIGNALS += (contract.VOLTAGE,)
+PLANT_SIGNALS = (
+    contract.REFERENCE,
+    contract.TRUTH_ANGLE,
+    contract.TRUTH_VELOCITY,
+    contract.VOLTAGE,
+)
 
 
 @functools.lru_cache(maxsize=8)

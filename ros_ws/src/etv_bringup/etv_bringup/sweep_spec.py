@@ -49,8 +49,16 @@ from etv_core.parameters import PhysicalParams
 from etv_plant.plant import Disturbances, Sensor
 
 KINDS = ("uniform", "normal", "list", "grid", "spread", "same_as")
-_TOP_KEYS = ("description", "cases", "strategies", "samples", "seeds", "seed", "duration", "vary")
-_TOP_KEYS += ("targets",)
+_TOP_KEYS: tuple[str, ...] = (
+    "description",
+    "cases",
+    "strategies",
+    "samples",
+    "seeds",
+    "seed",
+    "duration",
+)
+_TOP_KEYS += ("vary", "targets")
 FIGURES = (
     "settling_ratio_max",
     "ratio_large_max",

@@ -36,7 +36,7 @@ class ClockMaster(Node):
         self.period = float(period)
         self.published = 0  # ticks published so far
         self.answered = 0  # ticks answered so far
-        self.started_wall = None
+        self.started_wall: float | None = None
         self.finished = Future()
         """Done once every tick is answered (``executor.spin_until_future_complete`` on it)."""
         self._pub = self.create_publisher(Clock, contract.CLOCK_TOPIC, clock_qos())

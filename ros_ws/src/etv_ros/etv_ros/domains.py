@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass
+from typing import Any
 
 from etv_core import contract
 from etv_ros.authority import publisher_name
@@ -38,7 +39,7 @@ class Reservation:
     """A domain id held until :meth:`release`."""
 
     domain_id: int
-    _context: object
+    _context: Any
 
     def release(self) -> None:
         if self._context is not None:

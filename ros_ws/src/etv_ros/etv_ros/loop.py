@@ -129,7 +129,7 @@ class TickLoop:
         self.tick = 0
         self.received = {i.topic: 0 for i in self._inputs}
         self._latest = {i.topic: i.default for i in self._inputs}
-        self._queues = {i.topic: deque() for i in self._inputs}
+        self._queues: dict[str, deque] = {i.topic: deque() for i in self._inputs}
         self._popped = {i.topic: 0 for i in self._inputs}  # index of queue[0]
         self._clock_tick = -1
         self.extra = {i.topic: 0 for i in self._inputs}
@@ -137,7 +137,7 @@ class TickLoop:
         self._at_tick = {i.topic: 0 for i in self._inputs}
         self.clock_jumps = 0
         self._required = [(i.topic, i.lag) for i in self._inputs if i.required]
-        self.timing = None
+        self.timing: TickTiming | None = None
         self._subs = [
             node.create_subscription(
                 Float64, contract.relative(i.topic), self._make_cb(i.topic), topic_qos(), raw=True
@@ -173,17 +173,20 @@ class TickLoop:
                     self.extra[topic] += 1
                 self._latest[topic] = value
 
-        if inp.gate is None:
+        gate = inp.gate
+        if gate is None:
             return cb
 
         def gated(msg: Float64) -> None:
-            if inp.gate():
+            if gate():
                 cb(msg)
 
         return gated
 
     def _on_timer(self) -> None:
         timing = self.timing
+        if timing is None:  # the timer exists only with its timing (realtime)
+            raise RuntimeError("realtime tick without its timing")
         timing.start()
         for topic, n in self.received.items():
             self.fresh[topic] = n - self._at_tick[topic]
