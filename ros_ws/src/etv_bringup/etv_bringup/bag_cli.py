@@ -178,7 +178,7 @@ def cmd_metrics(args) -> int:
         return 0
     print(f"bag: {m['bag']}{'' if m['complete'] else ' (not closed)'}")
     for label, value, unit in summary(m):
-        print(f"  {label:<32}{_fmt(value, unit)}")
+        print(f"  {label:<38}{_fmt(value, unit)}")
     if m["edges"]:
         print("  edges:   time [s]   step [rad]   settling [s]   overshoot [%]   sse [rad]")
         for e in m["edges"]:
@@ -292,9 +292,9 @@ def cmd_compare(args) -> int:
         print(json.dumps({"a": ma, "b": mb}, indent=2))
     else:
         width = max(20, len(la), len(lb)) + 2
-        print(f"  {'':<32}{la:>{width}}{lb:>{width}}")
+        print(f"  {'':<38}{la:>{width}}{lb:>{width}}")
         for (label, va, unit), (_, vb, _) in zip(summary(ma), summary(mb)):
-            print(f"  {label:<32}{_fmt(va, unit):>{width}}{_fmt(vb, unit):>{width}}")
+            print(f"  {label:<38}{_fmt(va, unit):>{width}}{_fmt(vb, unit):>{width}}")
     out = Path(args.out) if args.out else _default_out(args.bag1, f"vs_{Path(args.bag2).name}")
     from etv_bringup.plots import plot_compare
 

@@ -49,7 +49,7 @@ def summarise(
     code, reasons = verdict(m, expected)
     params = bag_plant_params(bag)
     lines = [f"metrics of {bag_dir} (angle: {m['angle_topic']}):"]
-    lines += [f"  {label:<32}{_fmt(value, unit)}" for label, value, unit in summary(m)]
+    lines += [f"  {label:<38}{_fmt(value, unit)}" for label, value, unit in summary(m)]
     if m["edges"]:
         lines.append(
             "  edge [s]   step [rad]   settling [s]   floor [s]   ratio   overshoot [%]   sse [rad]"
