@@ -70,3 +70,9 @@ def spin_until(executor, predicate, timeout: float = 10.0) -> bool:
             return True
         executor.spin_once(timeout_sec=0.01)
     return predicate()
+
+
+STARVED_REALTIME_EXITS = (8, 16, 24)
+"""Exit codes a realtime run may truthfully end with on a busy 2-core machine: a process
+starved for 50 ms makes the controller fall back and recover (8) or the plant's watchdog
+open the bridge for a while (16), or both; tests of other features accept them."""

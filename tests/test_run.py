@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import next_domain_id
+from conftest import STARVED_REALTIME_EXITS, next_domain_id
 
 from etv_bag.bag_reader import read_bag
 from etv_bringup.run import main as run_main
@@ -165,10 +165,8 @@ def test_many_processes(tmp_path, mode):
         str(next_domain_id()),
     ]
     proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=240)
-    if mode == "realtime" and proc.returncode in (8, 16, 24):
-        # a process starved for 50 ms (2 shared cores): the controller fell back and
-        # recovered (8) or the plant's watchdog opened the bridge for a while (16); the
-        # exit status says so, the summary names it, and the loop must still track below
+    if mode == "realtime" and proc.returncode in STARVED_REALTIME_EXITS:
+        # the exit status says so, the summary names it, and every fallback recovered
         assert f"(exit {proc.returncode})" in proc.stdout and " 0 recovered" not in proc.stdout
     else:
         assert proc.returncode == 0, proc.stderr[-2000:]
