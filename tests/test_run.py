@@ -279,7 +279,8 @@ def test_two_runs_on_one_domain_cannot_cross(tmp_path):
     alone records only its own messages and exits 0."""
     domain = str(next_domain_id())
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    cmd = [str(Path(sys.executable).parent / "etv-run"), "--duration", "5", "--no-plots"]
+    # long enough (in wall time, at several x real time) for discovery to find the other run
+    cmd = [str(Path(sys.executable).parent / "etv-run"), "--duration", "30", "--no-plots"]
     cmd += ["--quiet", "--domain-id", domain, "--out"]
     procs = [
         subprocess.Popen(
@@ -295,7 +296,7 @@ def test_two_runs_on_one_domain_cannot_cross(tmp_path):
         codes.append(p.returncode)
         if p.returncode == 0:
             bag = read_bag(tmp_path / name)
-            assert all(bag.topics[t].count == 5000 for t in contract.DATA_TOPICS)
+            assert all(bag.topics[t].count == 30000 for t in contract.DATA_TOPICS)
             continue
         assert p.returncode == 2, err[-2000:]
         line = next(x for x in err.splitlines() if x.startswith("etv-run: error:"))
