@@ -33,7 +33,7 @@ from etv_bringup.identify import (
 from etv_bringup.identify_bag import record_from_bag
 from etv_core import contract
 from etv_core.errors import ParameterError
-from etv_core.parameters import PhysicalParams, as_dict, load_parameter_set
+from etv_core.parameters import PhysicalParams, as_dict, as_parameter_set
 
 UNITS = {
     "J": "kg m^2",
@@ -154,7 +154,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if not 0.0 <= opts.holdout < 0.9:
             raise ParameterError(f"--holdout must lie within [0, 0.9), got {opts.holdout}")
-        nominal = load_parameter_set(opts.nominal)
+        nominal = as_parameter_set(opts.nominal)
         if not isinstance(nominal, PhysicalParams):
             raise ParameterError(f"--nominal {opts.nominal} is not a physical set")
         bag = read_bag(opts.bag)

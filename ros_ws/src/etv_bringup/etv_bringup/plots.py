@@ -74,13 +74,13 @@ def run_line(bag) -> str:
 def supply_voltage(bag) -> float | None:
     """The supply voltage [V] of the run's parameter set, or None if it is unknown."""
     from etv_core.errors import ParameterError
-    from etv_core.parameters import load_parameter_set
+    from etv_core.parameters import as_parameter_set
 
     name = bag.custom_data.get("params")
     if not name:
         return None
     try:
-        return float(load_parameter_set(name).v_supply)
+        return float(as_parameter_set(name).v_supply)
     except (ParameterError, OSError, ValueError, AttributeError):
         return None
 

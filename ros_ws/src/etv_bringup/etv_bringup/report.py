@@ -206,9 +206,9 @@ def _edge_key(ed) -> tuple:
 
 def physical_facts(params_name: str) -> dict:
     """Voltages the paper's claims run into, for the plant set and for the paper's Table 1."""
-    from etv_core.parameters import PhysicalParams, load_parameter_set
+    from etv_core.parameters import PhysicalParams, as_parameter_set
 
-    p = load_parameter_set(params_name)
+    p = as_parameter_set(params_name)
     facts = {}
     if isinstance(p, PhysicalParams):
         top = math.pi / 2
@@ -219,7 +219,7 @@ def physical_facts(params_name: str) -> dict:
         facts["gear_ratio"] = p.gear_ratio
     r = p.reduced()
     facts["friction_step_v"] = r.mu / abs(r.b)
-    paper = load_parameter_set("paper-table1").reduced()
+    paper = as_parameter_set("paper-table1").reduced()
     facts["paper_leave_limp_home_v"] = paper.lam / abs(paper.b)
     return facts
 

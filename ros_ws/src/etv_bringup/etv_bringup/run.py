@@ -206,7 +206,6 @@ class _DomainGuard:
     """Stops the run once a contract topic has a publisher that is not this run's."""
 
     def __init__(self, node, scenario: Scenario, domain_id: int, recorder=None):
-        from etv_core import contract
 
         produced = _produced_topics(scenario)
         self._node, self._domain, self._recorder = node, domain_id, recorder
@@ -276,7 +275,6 @@ def run_in_process(
     from rclpy.task import Future
 
     from etv_bag.recorder_node import Recorder
-    from etv_core import contract
     from etv_ros.clock_master import ClockMaster
     from etv_ros.entry import make_executor
 
@@ -476,7 +474,6 @@ def _live_bridge(live: tuple[str, int] | None, topics: dict[str, str]):
 def recorded_topics(lockstep: bool) -> dict[str, str]:
     """Topic -> type the recorder records: every contract topic, and ``/clock`` in lockstep
     (the simulated time the data is stamped with, for tools that replay the bag)."""
-    from etv_core import contract
 
     return {**contract.TOPIC_TYPES, **({contract.CLOCK_TOPIC: contract.CLOCK} if lockstep else {})}
 
@@ -542,7 +539,6 @@ def _drive_lockstep(
 
 
 def _answer_topic(scenario: Scenario) -> str:
-    from etv_core import contract
 
     return contract.VOLTAGE if "controller" in scenario.nodes else contract.ANGLE
 
@@ -589,7 +585,6 @@ def run_processes(
     import rclpy
     from rclpy.context import Context
 
-    from etv_core import contract
     from etv_ros.clock_master import ClockMaster
     from etv_ros.entry import make_executor
 
@@ -720,7 +715,6 @@ def run_processes(
 def _wait_recorded(out: Path, ticks: int, scenario: Scenario, timeout: float = 10.0) -> None:
     """Wait until the recorder process has flushed every tick of every node to disk."""
     from etv_bag.bag_reader import BagReadError, message_counts
-    from etv_core import contract
 
     expected = [contract.ANGLE] + ([contract.VOLTAGE] if "controller" in scenario.nodes else [])
     deadline = time.monotonic() + timeout
@@ -735,7 +729,6 @@ def _wait_recorded(out: Path, ticks: int, scenario: Scenario, timeout: float = 1
 
 
 def _produced_topics(scenario: Scenario) -> list[str]:
-    from etv_core import contract
 
     out = [contract.ANGLE, *contract.TRUTH_TOPICS, contract.SENSOR_1, contract.SENSOR_2]
     out.append(contract.POWER_STAGE_STATUS)
@@ -754,7 +747,6 @@ class _RecorderMatched:
         from diagnostic_msgs.msg import DiagnosticArray
 
         from etv_bag.recorder_node import MATCHED_STATUS
-        from etv_core import contract
         from etv_ros.qos import topic_qos
 
         self._topics, self._name = topics, MATCHED_STATUS

@@ -19,7 +19,7 @@ import yaml
 
 from etv_core import yaml_load
 from etv_core.errors import ParameterError
-from etv_core.parameters import ReducedParams, as_parameter_set, load_parameter_set
+from etv_core.parameters import ReducedParams, as_parameter_set
 from etv_core.ts_model import MEMBERSHIPS, VARIANTS, Membership, build_ts_model
 
 FORMAT_VERSION = 1
@@ -294,7 +294,7 @@ def check_closed_loop(gains: Gains, source: str = "gains") -> None:
     if not gains.params:
         return
     try:
-        model = build_ts_model(load_parameter_set(gains.params), gains.variant)
+        model = build_ts_model(as_parameter_set(gains.params), gains.variant)
     except ParameterError as exc:
         raise ParameterError(f"{source}: model.params {gains.params!r}: {exc}") from None
     if model.A.shape[0] != gains.K.shape[0] or model.B.shape[2] != gains.K.shape[1]:

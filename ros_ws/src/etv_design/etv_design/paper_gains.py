@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from etv_core.errors import ParameterError
-from etv_core.parameters import PhysicalParams, ReducedParams, load_parameter_set
+from etv_core.parameters import PhysicalParams, ReducedParams, as_parameter_set
 from etv_core.ts_model import TSModel, build_ts_model
 from etv_design.lmi import DEFAULT_MARGIN, LmiCheck, lmi_check
 
@@ -81,7 +81,7 @@ def evaluate_paper_numbers(
     params: PhysicalParams | ReducedParams | None = None, margin: float = DEFAULT_MARGIN
 ) -> PaperEvaluation:
     """Closed-loop eigenvalues and LMI eigenvalues of the published numbers."""
-    model = build_ts_model(params or load_parameter_set("paper-table1"), "paper")
+    model = build_ts_model(params or as_parameter_set("paper-table1"), "paper")
     C = model.C[0]
     if not np.array_equal(C, [[1.0, 0.0]]):
         raise ParameterError("the paper's numbers are for C = [1 0]")
