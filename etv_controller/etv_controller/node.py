@@ -173,8 +173,10 @@ class ControllerNode(Node):
         before, was_fallback = safe.rejected, safe.fallback
         dt = self.period if tick > 0 else 0.0
         monitor, was_fault = self.monitor, self.monitor.fault
+        # realtime: judge only ticks with new samples of both sensors, so the monitor's time
+        # is the plant's (a starved plant process is not a jammed plate)
         if monitor.config.enabled and (
-            loop.lockstep or (loop.received[contract.SENSOR_1] and loop.received[contract.SENSOR_2])
+            loop.lockstep or (loop.fresh[contract.SENSOR_1] and loop.fresh[contract.SENSOR_2])
         ):
             monitor.update(
                 dt,
