@@ -109,9 +109,10 @@ def test_foxglove_live_view(tmp_path, mode, processes):
         data = bag.topics[topic]
         if mode == "lockstep":  # live equals the bag, sample by sample, from where it joined
             assert data.count == 3000  # and the bag lost nothing
-            values = [v for _, v in got]
-            start = len(data.values) - len(values)
-            assert values == data.values[start:].tolist(), topic
+            values = np.array([v for _, v in got])
+            n = values.size  # a contiguous run of the bag: joined late, may end before the stop
+            runs = np.lib.stride_tricks.sliding_window_view(data.values, n)
+            assert (runs == values).all(axis=1).any(), topic
         else:
             assert {v for _, v in got} <= set(data.values.tolist()), topic
         times = np.array([t for t, _ in got])
