@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import STARVED_REALTIME_EXITS, next_domain_id
+from conftest import next_domain_id
 
 from etv_bag.bag_reader import read_bag
 from etv_bag.live import LiveError, parse_address
@@ -93,8 +93,11 @@ def test_foxglove_live_view(tmp_path, mode, processes):
         channels, received = asyncio.run(_watch(port, time.monotonic() + 200))
     finally:
         stdout, stderr = proc.communicate(timeout=200)
-    allowed = (0, *STARVED_REALTIME_EXITS) if mode == "realtime" else (0,)
-    assert proc.returncode in allowed, stderr[-2000:]  # the live view is what is tested here
+    # the live view is what is tested here: a starved realtime run may also end in a fallback,
+    # a watchdog trip or recorded samples lost (8, 16, 32), and its exit status says so
+    starved = 8 | 16 | 32
+    ok = proc.returncode == 0 or (mode == "realtime" and proc.returncode & ~starved == 0)
+    assert ok, stderr[-2000:]
     assert f"Foxglove live view on ws://127.0.0.1:{port}" in stderr
     expected = set(contract.TOPIC_TYPES) | ({contract.CLOCK_TOPIC} if mode == "lockstep" else set())
     assert set(channels) == expected
