@@ -207,13 +207,14 @@ def test_commands_from_a_second_publisher_are_rejected_and_named(ros_context):
     ex.add_node(intruder)
     applied = probe.seen[contract.TRUTH_VOLTAGE_APPLIED]
 
-    def command_for(seconds: float, evil=None) -> None:
+    def command_for(seconds: float, evil=None, burst=1, until=lambda: False) -> None:
         end = time.monotonic() + seconds
-        while time.monotonic() < end:
+        while time.monotonic() < end and not until():
             probe.voltage.publish(Float64(data=0.5))
-            if evil is not None:
+            for _ in range(burst if evil is not None else 0):
                 evil.publish(Float64(data=12.0))
-            ex.spin_once(timeout_sec=0.002)
+            for _ in range(8):  # the plant keeps up with both (no backlog beyond its queue)
+                ex.spin_once(timeout_sec=0.0005)
 
     assert spin_until(ex, lambda: plant.count_publishers(contract.VOLTAGE) == 1, 10)
     command_for(0.5)
@@ -226,10 +227,19 @@ def test_commands_from_a_second_publisher_are_rejected_and_named(ros_context):
     start = len(applied)
     command_for(0.5, evil)  # a local process publishes 12 V beside the owner's 0.5 V
     assert 12.0 not in applied  # never applied
-    assert authority.rejected > 50 and plant._command == 0.5
-    assert plant.health.counters["watchdog_ticks"] > 0  # the bridge opened meanwhile
-    assert max(abs(v) for v in applied[start + 20 :]) < 0.5  # back-EMF only
+    assert authority.rejected > 50 and authority.following  # told apart: the owner's followed
+    assert applied[start:] and set(applied[start:]) == {0.5}
+    assert plant.health.counters.get("watchdog_ticks", 0) == 0
     assert plant.health.level == ERROR and "/intruder (gid" in plant.health.message
+
+    # The intruder publishes faster until its count reaches the owner's range: the two
+    # streams can no longer be told apart, nothing is followed, the watchdog opens the bridge.
+    command_for(30, evil, burst=4, until=lambda: not authority.following)
+    assert not authority.following
+    start = len(applied)
+    command_for(0.5, evil, burst=4)
+    assert plant.health.counters["watchdog_ticks"] > 0
+    assert 12.0 not in applied and max(abs(v) for v in applied[start + 20 :]) < 0.5
     intruder.destroy_publisher(evil)
     assert spin_until(ex, lambda: plant.count_publishers(contract.VOLTAGE) == 1, 10)
     rejected = authority.rejected
@@ -237,7 +247,7 @@ def test_commands_from_a_second_publisher_are_rejected_and_named(ros_context):
         probe.voltage.publish(Float64(data=0.5))
         ex.spin_once(timeout_sec=0.0)
     command_for(0.3)  # the owner alone again: followed
-    assert applied[-1] == 0.5 and 12.0 not in applied
+    assert authority.following and applied[-1] == 0.5 and 12.0 not in applied
     plant.destroy_node()
     probe.destroy_node()
     intruder.destroy_node()

@@ -8,10 +8,11 @@ command reaches the motor through the power stage (:mod:`etv_plant.power_stage`)
 selects drive, brake or off; no command for longer than ``watchdog_timeout``
 switches the bridge off, so the spring alone returns the plate to limp-home.
 Command authority (:mod:`etv_ros.authority`): both topics are followed from one
-publisher only (the first, or the node ``command_source`` names) and only while
-it is alone on the topic; while another publisher is there every message is
-rejected and counted (``rejected_foreign_commands``), the watchdog opens the
-bridge, and the plant reports ERROR naming the intruder. A command beyond the
+publisher only (the first, or the node ``command_source`` names), told from any
+other by its messages' sequence numbers; another publisher's messages are
+rejected and counted (``rejected_foreign_commands``) and the plant reports ERROR
+naming the intruder (if the two streams cannot be told apart, nothing is followed
+and the watchdog opens the bridge). A command beyond the
 supply is clamped by the bridge
 and counted. Faults (``fault.*``, :mod:`etv_plant.faults`: stuck sensor,
 offset, noise burst, dropout as NaN angles, actuator loss) are injected at
@@ -311,7 +312,7 @@ class PlantNode(Node):
         foreign = sum(a.rejected for a in self.authority.values())
         if foreign:
             self.health.counters["rejected_foreign_commands"] = foreign
-        if foreign and any(a.contested and a.intruders for a in self.authority.values()):
+        if foreign and any(not a.following and a.intruders for a in self.authority.values()):
             self._report_intruders(foreign)
         elif watchdog:
             self.health.set(ERROR, "watchdog: no voltage command, power stage off")
@@ -328,10 +329,10 @@ class PlantNode(Node):
         intruders = sorted({n for x in self.authority.values() for n in x.intruders})
         self.health.set(
             ERROR,
-            f"command authority: {foreign} commands rejected while another publisher was on "
-            f"the topic (intruders: {', '.join(intruders) or 'none'}); following only "
-            f"{a.owner or 'nobody (two publishers before the first command)'}, and only "
-            "while it publishes alone (meanwhile the watchdog opens the bridge)",
+            f"command authority: {foreign} commands from another publisher rejected "
+            f"(intruders: {', '.join(intruders) or 'none'}); following only "
+            f"{a.owner or 'nobody (two publishers before the first command)'}"
+            + ("" if a.following else ", not now: its commands cannot be told apart"),
         )
         if len(intruders) > self._intruders_reported:
             self._intruders_reported = len(intruders)

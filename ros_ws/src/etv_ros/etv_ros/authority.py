@@ -1,32 +1,43 @@
-"""Command authority: follow a topic only while one known publisher is on it.
+"""Command authority: follow a topic's messages from one publisher only.
 
-A message cannot be attributed to its writer here: rclpy 7.1.6 (the PyPI Jazzy
-build) gives a subscription callback a message info without the publisher's gid
-(its keys: ``source_timestamp``, ``received_timestamp``,
-``publication_sequence_number``, ``reception_sequence_number``; the suite's
-EventsExecutor passes it as one ``(msg, info)`` tuple, and a two-argument callback
-fails there with ``SystemError: null argument to internal routine``). Sequence
-numbers could tell two writers apart but not which is which, and a forged one
-would pass. What is there is the graph: every publisher's node name and gid.
-:class:`CommandAuthority` locks onto
-one publisher, the only one on the topic when the first message arrives (and the
-node named by ``source``, ``/namespace/name``, if given), and accepts messages only
-while that owner is the topic's only publisher. An owner that has left the graph
-is replaced by the next publisher alone on the topic (a restarted controller; a
-process killed with SIGKILL leaves the graph only when its DDS lease expires, up
-to 20 s with Fast DDS's defaults, and until then the two are a contest). While any
-other publisher is on the topic
-every message is rejected and counted (``rejected``) and the others are named
-(``intruders``): the commands cannot be told apart, so none is followed and the
-plant's watchdog opens the bridge, the safe state. Once the intruder has gone, the
-owner's commands are followed again after ``holdoff`` more messages (default the
-QoS depth, the most the reader can hold: so every message of the intruder still
-queued is rejected too, at the price of up to a second of the owner's commands).
+rclpy 7.1.6 (the PyPI Jazzy build) gives a subscription no publisher gid with a
+message (its message info holds ``source_timestamp``, ``received_timestamp``,
+``publication_sequence_number``, ``reception_sequence_number``). What it does give
+is the writer's **publication sequence number**: DDS numbers every writer's samples
+1, 2, 3, ... by itself (a publisher cannot choose them), so the owner's messages
+form one unbroken run and any other writer's do not continue it.
+
+:class:`CommandAuthority` locks onto the only publisher on the topic when the first
+message arrives (and the node named by ``source``, ``/namespace/name``, if given),
+then accepts a message when its number continues the owner's last one (``last <
+seq <= last + window``); that costs a dict lookup, no graph query. Any other
+message is looked at against the graph (``get_publishers_info_by_topic``, again
+only when the publisher count changed):
+
+* another publisher is on the topic: the message is an intruder's, rejected and
+  counted (``rejected``), the others named (``intruders``); the owner's commands
+  keep being followed;
+* the owner is alone: messages were dropped by the reader (a stalled process), the
+  count resynchronises; after an intruder has left, ``holdoff`` (the QoS depth, the
+  most the reader can still hold of its messages) non-continuing messages are
+  rejected first;
+* the owner has left the graph: the next publisher alone on the topic takes over (a
+  restarted controller; a process killed with SIGKILL leaves the graph when its DDS
+  lease expires, up to 20 s with Fast DDS's defaults).
+
+An intruder whose count reaches the owner's can land one message inside the window;
+the owner's next message then repeats a number already accepted: the two streams
+are **contested** and nothing is followed (the plant's watchdog opens the bridge, the
+safe state) until the owner is alone again and ``holdoff`` messages have passed.
+Without sequence numbers (another RMW) every message is judged by the graph alone:
+followed only while the owner is the topic's only publisher.
 """
 
 from __future__ import annotations
 
 from etv_core import contract
+
+SEQUENCE = "publication_sequence_number"
 
 
 def publisher_name(info) -> str:
@@ -39,29 +50,72 @@ def publisher_name(info) -> str:
 
 
 class CommandAuthority:
-    """Gate for one topic's messages: ``accept() -> bool``, called once per message."""
+    """Gate for one topic's messages: ``accept(info) -> bool``, called once per message
+    with its message info (a dict, or None where the executor gives none)."""
 
-    def __init__(self, node, topic: str, source: str = "", holdoff: int = contract.QOS.depth):
+    def __init__(
+        self,
+        node,
+        topic: str,
+        source: str = "",
+        holdoff: int = contract.QOS.depth,
+        window: int = 16,
+    ):
         self._node, self.source = node, source
         self.topic = node.resolve_topic_name(contract.relative(topic))  # in the namespace
+        self.holdoff, self.window = holdoff, window
         self.owner: str | None = None  # the accepted publisher
         self._owner_gid: tuple | None = None
+        self._last: int | None = None  # the owner's last accepted sequence number
         self._count = -1  # publishers on the topic at the last look
-        self._alone = False  # the owner is the only publisher
-        self.holdoff = holdoff
-        self.pending = 0  # messages still to reject after a contest
+        self._others = False  # another publisher is on the topic
+        self.contested = False  # two streams in the owner's range: nothing is followed
+        self.pending = 0  # non-continuing messages still to reject after an intrusion
         self.intruders: list[str] = []  # every other publisher seen on the topic
         self.rejected = 0
 
+    def accept(self, info=None) -> bool:
+        seq = info.get(SEQUENCE) if info else None
+        last = self._last
+        if seq is not None and last is not None and not self.contested:
+            if last < seq <= last + self.window:
+                self._last = seq
+                return True
+        ok = self._judge(seq)
+        if not ok:
+            self.rejected += 1
+        return ok
+
+    def _judge(self, seq: int | None) -> bool:
+        """A message that does not continue the owner's run, judged by the graph."""
+        self._look()
+        if self._owner_gid is None:
+            return False
+        if self._others:
+            last = self._last
+            if seq is None or (last is not None and last - self.window <= seq <= last):
+                self.contested = True  # it repeats the owner's range: cannot be told apart
+            return False
+        if self.pending or self.contested:  # alone again, after an intrusion
+            if self.pending:
+                self.pending -= 1
+                return False
+            self.contested = False
+        if seq is not None and self._last is not None and seq <= self._last:
+            return False  # an old number: not the owner's next message
+        self._last = seq
+        return True
+
     def _look(self) -> None:
-        """Owner and intruders from the graph (again only when the count changed)."""
+        """Owner, intruders and whether the owner is alone (again only when the count changed)."""
         n = self._node.count_publishers(self.topic)
-        if n == self._count:
+        if n == self._count and self._owner_gid is not None:
             return
         self._count = n
         infos = self._node.get_publishers_info_by_topic(self.topic)
         if self._owner_gid not in {tuple(i.endpoint_gid) for i in infos}:
-            self._owner_gid = None  # gone (or none yet): a new sole publisher may take over
+            self._owner_gid, self._last = None, None  # gone (or none yet)
+            self.contested, self.pending = False, 0
         if self._owner_gid is None:
             mine = [
                 i
@@ -70,22 +124,14 @@ class CommandAuthority:
             ]
             if len(infos) == 1 and len(mine) == 1:
                 self._owner_gid, self.owner = tuple(mine[0].endpoint_gid), publisher_name(mine[0])
+                self._others = False  # a new owner: what was queued is its own or the old one's
         others = [publisher_name(i) for i in infos if tuple(i.endpoint_gid) != self._owner_gid]
         self.intruders += [name for name in others if name not in self.intruders]
-        alone = self._owner_gid is not None and not others and len(infos) == 1
-        if alone and not self._alone and self.intruders:
-            self.pending = self.holdoff
-        self._alone = alone
-
-    def accept(self) -> bool:
-        self._look()
-        ok = self._alone and self.pending == 0
-        if not ok:
-            self.rejected += 1
-            self.pending = max(0, self.pending - 1) if self._alone else self.pending
-        return ok
+        if self._others and not others:
+            self.pending = self.holdoff  # the intruder's messages may still be queued
+        self._others = bool(others)
 
     @property
-    def contested(self) -> bool:
-        """Commands are not followed: no owner, or another publisher on the topic."""
-        return not self._alone
+    def following(self) -> bool:
+        """The owner's commands are followed (an owner, and no contest)."""
+        return self._owner_gid is not None and not self.contested

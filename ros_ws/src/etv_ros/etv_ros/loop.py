@@ -30,6 +30,7 @@ Bad timing of the inputs is counted, never fatal:
 
 from __future__ import annotations
 
+import inspect
 from collections import deque
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -40,6 +41,10 @@ from etv_core import contract
 from etv_ros.qos import topic_qos
 from etv_ros.timing import TickTiming, timer_next_release
 from etv_ros.wire import float64_value
+
+_WITH_INFO = inspect.Signature(
+    [inspect.Parameter(name, inspect.Parameter.POSITIONAL_OR_KEYWORD) for name in ("msg", "info")]
+)
 
 MAX_CATCHUP_TICKS = 100
 """A ``/clock`` jump beyond this many ticks is skipped over (counted in ``clock_jumps``)."""
@@ -58,8 +63,8 @@ class Input:
     lag: int = 0
     default: float = 0.0
     required: bool = True
-    gate: Callable[[], bool] | None = None
-    """``gate()`` False drops the message before it is counted or queued
+    gate: Callable[[dict | None], bool] | None = None
+    """``gate(message_info)`` False drops the message before it is counted or queued
     (:class:`etv_ros.authority.CommandAuthority`)."""
 
 
@@ -177,10 +182,12 @@ class TickLoop:
         if gate is None:
             return cb
 
-        def gated(msg: Float64) -> None:
-            if gate():
-                cb(msg)
+        def gated(*args) -> None:  # cb(data, info), or cb((data, info)) from the EventsExecutor
+            data, info = args if len(args) == 2 else args[0]
+            if gate(info):
+                cb(data)
 
+        gated.__signature__ = _WITH_INFO  # type: ignore[attr-defined]  # rclpy: pass the info
         return gated
 
     def _on_timer(self) -> None:
