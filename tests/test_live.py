@@ -77,13 +77,15 @@ async def _watch(port: int, deadline: float) -> tuple[dict, dict]:
     return channels, received
 
 
-@pytest.mark.parametrize(("mode", "processes"), [("lockstep", "one"), ("realtime", "many")])
-def test_foxglove_live_view(tmp_path, mode, processes):
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+def test_foxglove_live_view(tmp_path, mode):
+    """One process: the live view is what is tested (a realtime run of one process per node
+    on a loaded machine tests the machine: ``test_run.py::test_many_processes``)."""
     port = _free_port()
     out = tmp_path / mode
     cmd = [
         str(Path(sys.executable).parent / "etv-run"),
-        *("--scenario", "paper", "--mode", mode, "--processes", processes),
+        *("--scenario", "paper", "--mode", mode, "--processes", "one"),
         *("--duration", "3.0", "--out", str(out), "--no-plots", "--quiet"),
         *("--domain-id", str(next_domain_id()), "--foxglove", f"127.0.0.1:{port}"),
     ]

@@ -350,14 +350,24 @@ def _diagnostics(bag) -> dict:
     return last
 
 
-def find_perturbation(bag, t, sig, given: float | None = None) -> tuple[float | None, str]:
-    """The perturbation time and where it came from: ``given``, ``recorded`` by
+def find_perturbation(
+    bag, t, sig, given: float | None = None, base: str = "index"
+) -> tuple[float | None, str]:
+    """The perturbation time on ``t`` and where it came from: ``given``, ``recorded`` by
     ``etv-run`` in the bag's custom_data, or ``detected`` as a step in
-    ``/etv/truth/disturbance`` (only for bags ``etv-run`` did not write)."""
+    ``/etv/truth/disturbance`` (only for bags ``etv-run`` did not write).
+
+    A recorded time is the plant's (its tick times the period); on the ``log`` base it
+    becomes the log time of the plant's angle sample of that tick, which a starved
+    realtime plant reaches later than the wall clock does.
+    """
     if given is not None:
         return given, "given"
     if "perturbation_time" in bag.custom_data:
         tp = float(bag.custom_data["perturbation_time"])
+        if base == "log":
+            k = int(round(tp / _period(bag)))
+            return (float(t[k]), "recorded") if k < t.size else (None, "after the run")
         return (tp, "recorded") if t.size and tp < t[-1] else (None, "after the run")
     if "scenario" not in bag.custom_data and contract.TRUTH_DISTURBANCE in sig:
         return detect_step(t, sig[contract.TRUTH_DISTURBANCE]), "detected"
@@ -395,7 +405,7 @@ def bag_metrics(
         "diagnostics": _diagnostics(bag),
     }
     ref = sig.get(contract.REFERENCE)
-    tp, source = find_perturbation(bag, t, sig, perturbation_time)
+    tp, source = find_perturbation(bag, t, sig, perturbation_time, base)
     edges = []
     if ref is not None:
         e = ref - y

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -13,6 +14,7 @@ from etv_bringup.metrics import (
     edge_responses,
     error_stats,
     find_edges,
+    find_perturbation,
     hold,
     integral_errors,
     period_stats,
@@ -196,3 +198,13 @@ def test_bands_are_two_percent_or_one_mrad_and_recovery_is_absolute():
     assert r.settling_time == pytest.approx(0.01 * math.log(20.0), abs=DT)
     assert steady_window(0, 299, DT) is None  # a hold under 0.3 s has no steady state
     assert steady_window(0, 300, DT) == slice(200, 300)
+
+
+def test_recorded_perturbation_is_the_plant_tick_on_the_log_base():
+    """A starved realtime plant publishes every 2 ms: its tick 500 (t = 0.5 s of plant
+    time) is at 1.0 s of log time; on the index base it stays 0.5 s."""
+    bag = SimpleNamespace(custom_data={"perturbation_time": "0.5", "loop_rate_hz": "1000"})
+    t_log = np.arange(800) * 2e-3
+    assert find_perturbation(bag, t_log, {}, base="log") == (1.0, "recorded")
+    assert find_perturbation(bag, np.arange(800) * 1e-3, {}, base="index") == (0.5, "recorded")
+    assert find_perturbation(bag, t_log[:400], {}, base="log") == (None, "after the run")
