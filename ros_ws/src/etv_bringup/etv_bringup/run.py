@@ -665,16 +665,17 @@ def run_processes(
         else:
             watcher = rclpy.create_node("etv_run_watch", context=ctx)
             executor.add_node(watcher)
-            # every publisher up, and the recorder subscribed to every data topic
+            # every publisher up, and the recorder matched with every one it records
+            matched = _RecorderMatched(watcher, _produced_topics(scenario))
             wanted = [contract.ANGLE] + [_OUTPUT[n] for n in scenario.nodes if n in _OUTPUT]
             wanted = [contract.relative(t) for t in wanted]
-            while not all(
-                watcher.count_publishers(t) >= 1 and watcher.count_subscribers(t) >= 1
-                for t in wanted
-            ):
+            while not matched.all or not all(watcher.count_publishers(t) >= 1 for t in wanted):
                 _check_alive(procs)
                 if time.monotonic() > deadline:
-                    raise RunError("discovery timed out: not every node came up")
+                    raise RunError(
+                        "discovery timed out: not every node came up "
+                        f"(recorder unmatched on {matched.missing})"
+                    )
                 executor.spin_once(timeout_sec=0.05)
             settle = time.monotonic() + 1.0  # let the nodes match each other too
             while time.monotonic() < settle:
