@@ -12,6 +12,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -195,6 +196,24 @@ def test_safe_controller_holds_then_falls_back_then_recovers(gains):
         ControllerConfig(fallback_ticks=0)
     with pytest.raises(ValueError):
         safe.update(-1.0, (0.5, 0.0), 0.5, 0.8)
+
+
+def test_model_error_is_not_a_sensor_fault(gains):
+    """A limp-home angle 30 % off biases the NUIO's velocity estimate by 7 rad/s with the
+    plate at rest near limp-home (the preload on the wrong side, a torque D cannot absorb):
+    the residual's bounded bias follower explains it; without it the monitor latches."""
+    from etv_bringup import envelope
+
+    case = next(c for c in envelope.cases() if c.name == "limp-home 0.1 -> 0.05")
+    for tolerated in (True, False):
+        tuning = {} if tolerated else {"residual.model_spread": 0.0, "residual.supply_min": 99.0}
+        sc = envelope.scenario(case, changes={"theta0": 0.13})
+        sc = dataclasses.replace(
+            sc, sections={**sc.sections, "observer": {**sc.sections["observer"], **tuning}}
+        )
+        sig = simulate(sc, gains, profile=case.profile)
+        withheld = bool(np.isnan(sig[contract.ESTIMATE_ANGLE]).any())  # confirmed (maybe healed)
+        assert withheld is not tolerated
 
 
 # --- the closed loop on the cores, one shipped scenario per fault -------------------------
@@ -526,7 +545,12 @@ def test_observer_follows_the_open_bridge(gains):
         plant, reference, core, controller = build_cores(scenario, gains)
         plate = gains.reduced_params()
         obs = MonitoredObserver(
-            core, ResidualConfig(), (plate.theta_min, plate.theta_max), 12.0, -plate.a32
+            core,
+            ResidualConfig(),
+            (plate.theta_min, plate.theta_max),
+            12.0,
+            -plate.a32,
+            plate=plate,
         )
         safe = SafeController(controller, 10)
         u, stage, angles = 0.0, contract.POWER_STAGE_DRIVE, []

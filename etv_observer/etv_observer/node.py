@@ -61,6 +61,22 @@ RESIDUAL_SPECS = {
     "max_confirmations": Spec(
         "the confirmation that latches the fault until restart", 1, 1000000, True
     ),
+    "bias_max": Spec(
+        "largest velocity-estimate bias a model error may explain [rad/s], 0 = none",
+        0.0,
+        1e4,
+        True,
+    ),
+    "bias_time": Spec("time constant of the residual's bias follower [s]", 1e-6, 100.0, True),
+    "model_spread": Spec(
+        "relative error of each model term the residual tolerates", 0.0, 10.0, True
+    ),
+    "supply_min": Spec(
+        "lowest battery voltage the residual tolerates under a higher command [V]",
+        0.0,
+        100.0,
+        True,
+    ),
 }
 
 
@@ -107,7 +123,12 @@ class ObserverNode(Node):
         self._command_age = 0
         plate = gains.reduced_params()
         self.observer = MonitoredObserver(
-            core, self.residual, (plate.theta_min, plate.theta_max), plate.v_supply, -plate.a32
+            core,
+            self.residual,
+            (plate.theta_min, plate.theta_max),
+            plate.v_supply,
+            -plate.a32,
+            plate=plate,
         )
         qos = topic_qos()
         self._angle = self.create_publisher(

@@ -30,6 +30,31 @@ so a sensor that is really broken does not make the loop cycle between fault and
 control. A tick with no new sample, or one judged only irregularly (realtime
 timing), is a communication matter, not the sensor's: it neither counts nor heals.
 
+**Model error is not a sensor fault.** With ``E = -(1, 1)`` the residual is, up to
+noise, ``dt (theta' - x_hat_2)``: the velocity estimate's error. A torque the model gets
+wrong lies along ``B = (0, b)``, which ``D = 1e3 (1, 1)`` does not span, so the NUIO
+cannot decouple it: its velocity estimate settles ``delta / (1 - av) = delta / 51.8 1/s``
+off. With the limp-home angle 30 % off, a plate resting between the design's and the
+body's limp-home angle feels the preload on the other side: ``delta = 2 lam = 377
+rad/s^2``, 7.3 rad/s, a residual of 7 mrad on every tick at rest; a 9 V battery under a
+12 V command gives 365 rad/s^2 (7.0 rad/s) during a full-voltage move, a motor constant
+30 % off at 12 V 438 (8.5 rad/s). The monitor therefore judges ``r - dt beta``, where
+``beta`` is a bounded estimate of that bias: a first-order follower of ``r / dt`` (time
+constant ``bias_time``; each step's input clipped to ``threshold``, so a spike or a
+burst moves it little) held within ``+-beta_max``, the velocity error a model error
+*can* cause at this state (:class:`MismatchEnvelope`): every acceleration term of the
+model (``|b u|``, spring, preload, friction, damping) ``model_spread`` off, plus the
+preload's full ``2 lam`` while the angle is within ``model_spread x10`` of limp-home
+(its side is uncertain there) and the part of the command above ``supply_min`` (a weak
+battery), passed through the observer's error pole; never above ``bias_max``. A
+parameter error is bounded and state-dependent, and the follower absorbs it. A stuck
+sensor during a commanded move (all of the model's 1.46e3 rad/s^2: 28 rad/s of
+estimate error), a noise burst (uncorrelated from tick to tick), a dropout or a jump
+leave ``r - dt beta`` beyond the threshold. The price: a fault whose residual is no
+larger than a tolerated model error's is seen later (an actuator loss while the plate
+holds pi/2 removes the spring's 3.2 V, 390 rad/s^2, which a 30 % error on every term
+nearly explains until the controller's command grows).
+
 What it sees: a stuck sensor as soon as the plate is commanded to move (the
 predicted motion does not appear), a noise burst above the threshold, a
 dropout, a reading out of range. What it cannot see: a constant offset that
@@ -60,10 +85,25 @@ class ResidualConfig:
     range_margin: float = 0.1  # accepted angles: [theta_min - margin, theta_max + margin] [rad]
     heal_ticks: int = 500  # good ticks in a row that heal a confirmed fault, 0 = never heal
     max_confirmations: int = 3  # the confirmation that latches the fault until restart
+    bias_max: float = 16.0  # largest velocity-estimate bias a model error explains [rad/s]
+    bias_time: float = 0.01  # time constant of the bias follower [s]
+    model_spread: float = 0.3  # relative error of each model term the monitor tolerates
+    supply_min: float = 9.0  # lowest battery voltage tolerated under a higher command [V]
 
     def __post_init__(self):
         if not isinstance(self.enabled, bool):
             raise ParameterError(f"residual.enabled must be true or false, got {self.enabled!r}")
+        for name in ("bias_max", "bias_time", "model_spread", "supply_min"):
+            v = getattr(self, name)
+            if (
+                isinstance(v, bool)
+                or not isinstance(v, (int, float))
+                or not math.isfinite(v)
+                or v < 0.0
+                or (name == "bias_time" and v == 0.0)
+            ):
+                least = "> 0" if name == "bias_time" else ">= 0"
+                raise ParameterError(f"residual.{name} must be a finite number {least}, got {v!r}")
         for name in ("threshold", "range_margin"):
             v = getattr(self, name)
             if (
@@ -174,6 +214,9 @@ class MonitoredObserver:
       :meth:`update` feeds the core instead of the (meaningless) command. The velocity
       is the difference of the last two valid angles, not the estimate: fed back, the
       estimate would cancel the model's electrical damping and run away.
+    * ``plate`` (the reduced model, :class:`etv_core.parameters.ReducedParams`) bounds the
+      velocity bias a model error may explain by :class:`MismatchEnvelope`; without it no
+      model error is tolerated (``beta = 0``).
     """
 
     def __init__(
@@ -183,8 +226,10 @@ class MonitoredObserver:
         angle_range: tuple[float, float] = (-math.inf, math.inf),
         v_supply: float = math.inf,
         back_emf: float = 0.0,
+        plate=None,
     ):
         self.core = core
+        self.envelope = None if plate is None else MismatchEnvelope(plate, config)
         self.back_emf = float(back_emf)
         self.monitor = ResidualMonitor(config, angle_range)
         self.v_supply = float(v_supply)
@@ -194,6 +239,7 @@ class MonitoredObserver:
         self._y_prev: float | None = None  # last valid angle
         self._steady = True  # the previous tick had exactly one new sample
         self.irregular = 0  # realtime ticks whose residual was not judged (timing)
+        self.bias = 0.0  # [rad/s] the velocity-estimate bias a model error explains
         self.x_hat = core.x_hat
 
     @property
@@ -231,11 +277,15 @@ class MonitoredObserver:
         if not ok or not math.isfinite(u_prev):
             self.rejected += 1
         pred = (
-            predicted_angle(self._last, dt)
+            predicted_angle(self._last, dt) + dt * self.bias
             if steady and self._last is not None and dt > 0.0
             else None
         )
         self.monitor.update(y, pred)
+        if pred is not None and ok:
+            self._follow_bias(self.monitor.residual, dt)
+        if self.envelope is not None and ok and math.isfinite(u_prev) and dt > 0.0:
+            self.envelope.update(dt, y, u_prev, self._last[1] if self._last else 0.0)
         x = self.core.update(dt, y if ok else math.nan, u_prev)
         if ok and math.isfinite(u_prev):
             self._last = (float(x[0]), float(x[1]))
@@ -243,6 +293,38 @@ class MonitoredObserver:
             self._y_prev = float(y)
         self.x_hat = _NAN2 if self.monitor.latched else x
         return self.x_hat
+
+    def _follow_bias(self, r: float, dt: float) -> None:
+        """One step of the bounded bias follower (module docstring)."""
+        c = self.monitor.config
+        step = min(dt / c.bias_time, 1.0) * min(max(r, -c.threshold), c.threshold) / dt
+        bound = 0.0 if self.envelope is None else self.envelope.bound
+        self.bias = min(max(self.bias + step, -bound), bound)
+
+
+class MismatchEnvelope:
+    """The velocity-estimate error a model error within ``model_spread`` (and a battery
+    down to ``supply_min``) can cause: the acceleration-error bound at the state through
+    the observer's error pole ``1 - av`` (that of ``E = -(1, 1)``), capped at ``bias_max``."""
+
+    def __init__(self, plate, config: ResidualConfig):
+        self.config = config
+        self._p = plate
+        self._b = abs(plate.a23 / plate.a33)
+        self._av = plate.a22 - plate.a23 * plate.a32 / plate.a33
+        self._pole = 1.0 - self._av
+        self.bound = 0.0
+
+    def update(self, dt: float, y: float, u: float, velocity: float) -> float:
+        c, p = self.config, self._p
+        side = y - p.x10
+        terms = self._b * abs(u) + abs(p.a21 * side) + p.lam + p.mu + abs(self._av * velocity)
+        accel = c.model_spread * terms + self._b * max(0.0, abs(u) - c.supply_min)
+        if abs(side) <= c.model_spread * abs(p.x10):  # the preload's side is uncertain here
+            accel += 2.0 * p.lam
+        phi = math.exp(-self._pole * dt)
+        self.bound = min(phi * self.bound + (1.0 - phi) * accel / self._pole, c.bias_max)
+        return self.bound
 
 
 _NAN2 = np.full(2, math.nan)

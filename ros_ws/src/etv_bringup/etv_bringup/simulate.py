@@ -88,6 +88,7 @@ def simulate(
         (plate.theta_min, plate.theta_max),
         plate.v_supply,
         -plate.a32,
+        plate=plate,
     )
     safe = SafeController(controller, controller.config.fallback_ticks)
     monitor = Level2Monitor(
