@@ -24,6 +24,7 @@ Baselines: finite commands and estimates on every case, no fault.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import sys
 import time
@@ -33,12 +34,14 @@ from etv_bringup import envelope
 from etv_bringup.metrics import RECOVERY_BAND, SETTLING_BAND_MIN
 from etv_core.parameters import load_parameter_set
 from etv_design.synthesis import loop_gains
+from etv_plant.min_time import min_move_time
 
 BIG_EDGE = 0.3  # [rad] edges this large: ratio goal, smaller: floor + margin
 RATIO_GOAL, MARGIN_GOAL = 1.15, 0.020
 SS_MEAN_GOAL, SS_MAX_GOAL = 5e-4, 1e-3
 SINE_GOALS = {"sine 1 Hz": 5e-3, "sine 5 Hz": 15e-3}
 RECOVERY_GOAL = 0.100
+FLOOR_DT = 1e-4  # [s] step of an off-design body's floor (within 0.2 ms of 1e-5, faster)
 OFF_DESIGN_CASES = ("staircase", "knock at 0.8 rad", "step 0.01 mid", "limp-home 0.1 -> 0.05")
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -181,6 +184,17 @@ def table(results: list[dict]) -> list[str]:
     return lines
 
 
+def _slow_edge(e: dict, e0: dict, q: float, body) -> str:
+    """One edge slower than 2 x nominal, with that body's own bang-bang floor: the goal is
+    out of physical reach only where the floor exceeds 2 x the nominal settling time."""
+    own = min_move_time(body, e["before"], e["after"], dt=FLOOR_DT)
+    reach = "out of reach" if own > 2.0 * e0["settling_time"] else "reachable"
+    return (
+        f"{e['before']:.3f}->{e['after']:.3f} x{q:.1f} ({e['settling_time'] * 1e3:.0f} ms; "
+        f"own floor {own * 1e3:.1f} ms, {reach})"
+    )
+
+
 def run_off_design(cases, gains, nominal: dict) -> tuple[list[str], int]:
     """Off-design rows and the number of variants that miss a goal."""
     lines = [
@@ -189,7 +203,9 @@ def run_off_design(cases, gains, nominal: dict) -> tuple[list[str], int]:
         "| --- | --- | --- | --- | --- | --- |",
     ]
     failed = 0
+    nominal_body = load_parameter_set("dv-e5")
     for label, change in off_design().items():
+        body = dataclasses.replace(nominal_body, **change)
         worst, rec, ok, fault, bad = 0.0, None, True, None, []
         for case in cases:
             r = envelope.run_case(case, "ts-pdc", gains, changes=change, floors=False)
@@ -207,7 +223,7 @@ def run_off_design(cases, gains, nominal: dict) -> tuple[list[str], int]:
                     q = e["settling_time"] / e0["settling_time"]
                     worst = max(worst, q)
                     if q > 2.0:
-                        bad.append(f"{e['before']:.3f}->{e['after']:.3f} x{q:.1f}")
+                        bad.append(_slow_edge(e, e0, q, body))
         if not ok:
             bad.append("non-finite")
         if fault is not None:

@@ -36,6 +36,7 @@ from std_msgs.msg import Float64
 
 from etv_core import contract
 from etv_design.synthesis import loop_gains
+from etv_observer.command_lag import electrical_lag
 from etv_observer.residual import MonitoredObserver, ResidualConfig
 from etv_observer.strategies import OBSERVER_STRATEGIES, make_observer
 from etv_ros.authority import CommandAuthority
@@ -129,6 +130,7 @@ class ObserverNode(Node):
             plate.v_supply,
             -plate.a32,
             plate=plate,
+            current_lag=electrical_lag(gains),
         )
         qos = topic_qos()
         self._angle = self.create_publisher(

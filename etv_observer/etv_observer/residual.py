@@ -71,6 +71,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from etv_core.errors import ParameterError
+from etv_observer.command_lag import CurrentLag
 
 
 @dataclass(frozen=True)
@@ -214,6 +215,8 @@ class MonitoredObserver:
       :meth:`update` feeds the core instead of the (meaningless) command. The velocity
       is the difference of the last two valid angles, not the estimate: fed back, the
       estimate would cancel the model's electrical damping and run away.
+    * The command reaches the core through the current's lag ``current_lag`` (``L / R``,
+      :mod:`etv_observer.command_lag`; 0 = the reduced model's instant current).
     * ``plate`` (the reduced model, :class:`etv_core.parameters.ReducedParams`) bounds the
       velocity bias a model error may explain by :class:`MismatchEnvelope`; without it no
       model error is tolerated (``beta = 0``).
@@ -227,8 +230,10 @@ class MonitoredObserver:
         v_supply: float = math.inf,
         back_emf: float = 0.0,
         plate=None,
+        current_lag: float = 0.0,
     ):
         self.core = core
+        self.lag = CurrentLag(current_lag)
         self.envelope = None if plate is None else MismatchEnvelope(plate, config)
         self.back_emf = float(back_emf)
         self.monitor = ResidualMonitor(config, angle_range)
@@ -276,6 +281,8 @@ class MonitoredObserver:
             u_prev = math.copysign(self.v_supply, u_prev)
         if not ok or not math.isfinite(u_prev):
             self.rejected += 1
+        else:
+            u_prev = self.lag.update(dt, u_prev)
         pred = (
             predicted_angle(self._last, dt) + dt * self.bias
             if steady and self._last is not None and dt > 0.0

@@ -23,6 +23,7 @@ from etv_controller.monitor import Level2Monitor, MonitorConfig
 from etv_controller.pdc import ControllerConfig
 from etv_core import contract
 from etv_core.parameters import PhysicalParams
+from etv_observer.command_lag import electrical_lag
 from etv_observer.residual import MonitoredObserver, ResidualConfig
 from etv_observer.strategies import make_observer
 from etv_plant.faults import FaultInjector, Faults
@@ -89,6 +90,7 @@ def simulate(
         plate.v_supply,
         -plate.a32,
         plate=plate,
+        current_lag=electrical_lag(gains),
     )
     safe = SafeController(controller, controller.config.fallback_ticks)
     monitor = Level2Monitor(
