@@ -23,6 +23,7 @@ from etv_controller.monitor import Level2Monitor, MonitorConfig
 from etv_controller.pdc import ControllerConfig
 from etv_core import contract
 from etv_core.parameters import PhysicalParams
+from etv_observer.command_lag import electrical_lag
 from etv_observer.residual import MonitoredObserver, ResidualConfig
 from etv_observer.strategies import make_observer
 from etv_plant.faults import FaultInjector, Faults
@@ -88,6 +89,8 @@ def simulate(
         (plate.theta_min, plate.theta_max),
         plate.v_supply,
         -plate.a32,
+        plate=plate,
+        current_lag=electrical_lag(gains),
     )
     safe = SafeController(controller, controller.config.fallback_ticks)
     monitor = Level2Monitor(
