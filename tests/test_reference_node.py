@@ -35,8 +35,9 @@ def probe(ros_context):
     try:
         yield executor, node
     finally:
-        executor.shutdown()
-        for n in list(executor.get_nodes()):
+        nodes = list(executor.get_nodes())  # shutdown() forgets them: a node left alive
+        executor.shutdown()  # keeps its participant (and publishers) in the domain
+        for n in nodes:
             n.destroy_node()
 
 
