@@ -34,11 +34,9 @@ from etv_bringup.metrics import RECOVERY_BAND, SETTLING_BAND_MIN
 from etv_core.parameters import load_parameter_set
 from etv_design.synthesis import loop_gains
 
-BIG_EDGE = 0.3  # [rad] edges this large: ratio goal, smaller: floor + margin
-RATIO_GOAL, MARGIN_GOAL = 1.15, 0.020
-SS_MEAN_GOAL, SS_MAX_GOAL = 5e-4, 1e-3
-SINE_GOALS = {"sine 1 Hz": 5e-3, "sine 5 Hz": 15e-3}
-RECOVERY_GOAL = 0.100
+RATIO_GOAL, MARGIN_GOAL = envelope.GOALS["ratio_large_max"], envelope.GOALS["small_excess_max"]
+SS_MEAN_GOAL, SS_MAX_GOAL = envelope.GOALS["steady_mean"], envelope.GOALS["steady_max"]
+RECOVERY_GOAL = envelope.GOALS["recovery_time"]
 OFF_DESIGN_CASES = ("staircase", "knock at 0.8 rad", "step 0.01 mid", "limp-home 0.1 -> 0.05")
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -68,7 +66,7 @@ def edge_goal(e: dict) -> float | None:
     """The settling-time goal of one edge [s]."""
     if e["floor"] is None:
         return None
-    if abs(e["step"]) >= BIG_EDGE:
+    if abs(e["step"]) >= envelope.BIG_EDGE:
         return RATIO_GOAL * e["floor"]
     return e["floor"] + MARGIN_GOAL
 
@@ -90,7 +88,7 @@ def misses(r: dict) -> list[str]:
         out.append(f"steady mean {r['steady_mean']:.1e}")
     if r["steady_max"] is not None and r["steady_max"] > SS_MAX_GOAL:
         out.append(f"steady max {r['steady_max']:.1e}")
-    goal = SINE_GOALS.get(r["case"])
+    goal = envelope.SINE_GOALS.get(r["case"])
     if goal is not None and r["tracking_rms"] > goal:
         out.append(f"RMS {r['tracking_rms'] * 1e3:.1f} mrad > {goal * 1e3:g}")
     out += health(r)
@@ -134,7 +132,7 @@ def print_case(r: dict, check: bool) -> None:
     rec = (
         "-" if rec is None else f"{_ms(rec['recovery_time'])} ms (peak {rec['peak_abs_error']:.3f})"
     )
-    goal = SINE_GOALS.get(r["case"])
+    goal = envelope.SINE_GOALS.get(r["case"])
     print(
         f"   steady |e| {ss} rad; tracking RMS {r['tracking_rms']:.2e} rad"
         + (f" (goal {goal:g})" if goal else "")

@@ -35,6 +35,7 @@ from rclpy.node import Node
 from std_msgs.msg import Float64
 
 from etv_core import contract
+from etv_core.errors import ParameterError
 from etv_design.synthesis import loop_gains
 from etv_observer.residual import MonitoredObserver, ResidualConfig
 from etv_observer.strategies import OBSERVER_STRATEGIES, make_observer
@@ -106,8 +107,24 @@ class ObserverNode(Node):
         self._command_timeout = self.get_parameter("command_timeout").value
         self._command_age = 0
         plate = gains.reduced_params()
+        self.declare_parameter(
+            "v_supply",
+            float(plate.v_supply),
+            ParameterDescriptor(
+                description="the supply as the ECU measures it (default: the design's): a "
+                "command beyond it reaches the model clamped to it [V]",
+                read_only=True,
+            ),
+        )
+        v_supply = self.get_parameter("v_supply").value
+        if (
+            isinstance(v_supply, bool)
+            or not isinstance(v_supply, (int, float))
+            or not (0.0 < v_supply < math.inf)
+        ):
+            raise ParameterError(f"v_supply must be a finite number > 0, got {v_supply!r}")
         self.observer = MonitoredObserver(
-            core, self.residual, (plate.theta_min, plate.theta_max), plate.v_supply, -plate.a32
+            core, self.residual, (plate.theta_min, plate.theta_max), v_supply, -plate.a32
         )
         qos = topic_qos()
         self._angle = self.create_publisher(

@@ -232,6 +232,13 @@ def run_case(
     sc = scenario(case, controller, changes, tuning)
     sig = simulate(sc, gains, profile=case.profile)
     params = dataclasses.replace(sc.physical(), **(changes or {}))
+    return figures(case, controller, sc, sig, params, floor if floors else None)
+
+
+def figures(case: Case, controller: str, sc: Scenario, sig: dict, params, floor_of=floor) -> dict:
+    """The figures of :func:`run_case` from the signals ``sig`` of ``case``'s scenario ``sc``
+    on the plant ``params``; ``floor_of(params, before, after)`` gives a move's floor
+    (None: no floors)."""
     t = sig["t"]
     ref, theta, u = sig[contract.REFERENCE], sig[contract.TRUTH_ANGLE], sig[contract.VOLTAGE]
     est = np.stack([sig[contract.ESTIMATE_ANGLE], sig[contract.ESTIMATE_VELOCITY]])
@@ -240,7 +247,7 @@ def run_case(
     edges = []
     if case.min_step is not None:
         for r in edge_responses(t, theta, ref, min_step=case.min_step, stops=stops):
-            fl = floor(params, r.before, r.after) if floors else None
+            fl = floor_of(params, r.before, r.after) if floor_of else None
             ratio = None if fl is None or r.settling_time is None else r.settling_time / fl
             edges.append(dict(dataclasses.asdict(r), step=r.step, floor=fl, ratio=ratio))
     steady = []
@@ -270,4 +277,71 @@ def run_case(
         "recovery": rec,
         "finite": finite,
         "fault_time": float(t[bad[0]]) if bad.size else None,
+    }
+
+
+BIG_EDGE = 0.3
+"""[rad] edges at least this large are judged by settling time / floor, smaller ones by
+the time they take beyond the floor."""
+GOALS = {
+    "ratio_large_max": 1.15,  # edges >= BIG_EDGE: settling time / bang-bang floor
+    "small_excess_max": 0.020,  # [s] smaller edges: settling time - floor
+    "overshoot_band_max": 1.0,  # overshoot / settling band (2 % of the step or 1 mrad)
+    "unsettled": 0,  # edges that never settle
+    "steady_mean": 5e-4,  # [rad] mean |e| over the holds
+    "steady_max": 1e-3,  # [rad] max |e| over the holds
+    "recovery_time": 0.100,  # [s] back into the recovery band after a knock
+    "finite": True,  # every command and estimate finite
+    "sensor_fault": False,  # the residual monitor never latched
+}
+"""Issue 10's goals (T-S loop, each body against its own floor): figure -> upper bound
+(flags: the value required). ``benchmarks/bench_envelope.py`` and ``etv-sweep`` judge by them."""
+SINE_GOALS = {"sine 1 Hz": 5e-3, "sine 5 Hz": 15e-3}
+"""[rad] tracking RMS goals of the sine cases that have one."""
+
+
+def goals(case: Case) -> dict:
+    """The :data:`GOALS` that apply to ``case`` (a tracking-RMS goal for the sines of
+    :data:`SINE_GOALS`, recovery for the knocks)."""
+    names = ["finite", "sensor_fault"]
+    if case.min_step is not None:
+        names += ["ratio_large_max", "small_excess_max", "overshoot_band_max", "unsettled"]
+        names += ["steady_mean", "steady_max"]
+    if case.group == "knock" and "knock" in case.name:
+        names.append("recovery_time")
+    out = {n: GOALS[n] for n in names}
+    if case.name in SINE_GOALS:
+        out["tracking_rms"] = SINE_GOALS[case.name]
+    return out
+
+
+def goal_figures(r: dict) -> dict:
+    """A :func:`run_case` result as one value per goal figure (None: the case has none),
+    with the worst settling ratio, overshoot [%] and max ``|u|`` beside them."""
+    edges = r["edges"]
+    ratios = [(abs(e["step"]) >= BIG_EDGE, e["ratio"]) for e in edges if e["ratio"] is not None]
+    excess = [
+        e["settling_time"] - e["floor"]
+        for e in edges
+        if abs(e["step"]) < BIG_EDGE and e["ratio"] is not None
+    ]
+    rec = r["recovery"]
+    return {
+        "settling_ratio_max": max((q for _, q in ratios), default=None),
+        "ratio_large_max": max((q for big, q in ratios if big), default=None),
+        "small_excess_max": max(excess, default=None),
+        "unsettled": sum(e["settling_time"] is None for e in edges) if edges else None,
+        "overshoot_band_max": max(
+            (e["overshoot_pct"] / 100 * abs(e["step"]) / e["band"] for e in edges), default=None
+        ),
+        "overshoot_pct_max": max((e["overshoot_pct"] for e in edges), default=None),
+        "steady_mean": r["steady_mean"],
+        "steady_max": r["steady_max"],
+        "tracking_rms": r["tracking_rms"],
+        "max_abs_u": r["max_abs_u"],
+        "recovery_time": None
+        if rec is None
+        else (math.inf if rec["recovery_time"] is None else rec["recovery_time"]),
+        "finite": r["finite"],
+        "sensor_fault": r["fault_time"] is not None,
     }

@@ -86,7 +86,7 @@ def simulate(
         core,
         ResidualConfig(**_prefixed(params.get("etv_observer", {}), "residual.")),
         (plate.theta_min, plate.theta_max),
-        plate.v_supply,
+        float(params.get("etv_observer", {}).get("v_supply", plate.v_supply)),
         -plate.a32,
     )
     safe = SafeController(controller, controller.config.fallback_ticks)

@@ -1,9 +1,11 @@
 """One campaign job on the pure cores, and the figures and verdict of each of its cases.
 
-:func:`run_job` runs a :class:`~etv_bringup.sweep_spec.Job` (one body on one case) with
-every strategy of the campaign through :func:`etv_bringup.simulate.simulate`, which the
-lockstep node suite equals bit for bit, and returns one flat record per strategy.
-A case that raises is recorded with its error; it never stops the campaign.
+:func:`run_job` runs a :class:`~etv_bringup.sweep_spec.Job` (one body on one envelope
+case) with every strategy of the campaign through :func:`etv_bringup.simulate.simulate`,
+which the lockstep node suite equals bit for bit, and returns one flat record per
+strategy: the envelope benchmark's figures (``envelope.figures``, ``goal_figures``),
+the run's stability and the controller's fallbacks. A case that raises is recorded with
+its error; it never stops the campaign.
 """
 
 from __future__ import annotations
@@ -11,36 +13,27 @@ from __future__ import annotations
 import dataclasses
 import functools
 import json
-import math
 import time
 import traceback
 
 import numpy as np
 
-from etv_bringup.loop_figures import loop_figures
-from etv_bringup.metrics import error_stats, find_edges
+from etv_bringup import envelope
 from etv_bringup.run import with_controller
 from etv_bringup.simulate import simulate
-from etv_bringup.sweep_cases import LARGE_EDGE
-from etv_bringup.sweep_spec import FIGURES, Job
+from etv_bringup.sweep_spec import FIGURES, Job, library
 from etv_core import contract
 from etv_core.parameters import PhysicalParams
 from etv_plant.min_time import min_move_time
 
 FLOOR_DT = 1e-4
 """[s] time step of the bang-bang floor (:func:`etv_plant.min_time.min_move_time`): its
-default 1e-5 costs 1-2 s per edge, more than the run; 1e-4 gives floors at most 0.2 ms
-longer (measured on dv-e5 at 12 V and at 9 V with J + 20 %), below the 1 ms the settling
-time is resolved to."""
+default 1e-5 costs about 2 s per edge, more than the run, and every body has its own
+floors; 1e-4 gives floors at most 0.2 ms longer (measured on dv-e5 at 12 V and at 9 V
+with J + 20 %), below the 1 ms the settling time is resolved to."""
 STABLE_BAND = (0.1, 0.02)
 """A stable case ends (last 10 % of the run) within max(10 % of the reference's range,
 0.02 rad) of its reference: not diverged, not at a stop, not in limp-home."""
-PLANT_SIGNALS = (
-    contract.REFERENCE,
-    contract.TRUTH_ANGLE,
-    contract.TRUTH_VELOCITY,
-    contract.VOLTAGE,
-)
 
 
 @functools.lru_cache(maxsize=8)
@@ -55,48 +48,15 @@ def gains_for(scenario):
     return _gains(scenario.params, json.dumps(scenario.design, sort_keys=True))
 
 
-def case_figures(signals: dict, physical: PhysicalParams, scenario, floors: dict) -> dict:
-    """The campaign's figures of one run (:data:`~etv_bringup.sweep_spec.FIGURES`)."""
+def stable(signals: dict) -> bool:
+    """Finite, and the last 10 % of the run within :data:`STABLE_BAND` of the reference."""
     ref = np.asarray(signals[contract.REFERENCE])
     theta = np.asarray(signals[contract.TRUTH_ANGLE])
-    finite = all(np.all(np.isfinite(signals[t])) for t in PLANT_SIGNALS)
-    if not finite:
-        return {"stable": False}
-    for i in find_edges(ref):
-        key = (float(ref[i - 1]), float(ref[i]))
-        if key not in floors:
-            floors[key] = min_move_time(physical, *key, dt=FLOOR_DT)
-    fig = loop_figures(
-        signals, physical, 1.0 / scenario.rate_hz, scenario.perturbation_time, floors=floors
-    )
-    edges = fig["edges"]
-    large = [e["ratio"] for e in edges if abs(e["after"] - e["before"]) >= LARGE_EDGE]
-    small = [
-        e["settling_time"] - e["floor"]
-        for e in edges
-        if abs(e["after"] - e["before"]) < LARGE_EDGE and e["settling_time"] is not None
-    ]
-    rms = error_stats(signals[contract.REFERENCE], signals[contract.TRUTH_ANGLE])["rms"]
-    rec = fig["recovery"]
-    out = {
-        "settling_ratio_max": fig["max_ratio"],
-        "ratio_large_max": max((r for r in large if r is not None), default=None),
-        "small_excess_max": max(small, default=None),
-        "unsettled": fig["unsettled"],
-        "overshoot_pct_max": fig["max_overshoot_pct"] if edges else None,
-        "steady_state_error_max": fig["steady_state_error_max"] if edges else None,
-        "tracking_rms": rms,
-        "u_max_abs": max(abs(fig["voltage_min"]), abs(fig["voltage_max"])),
-        "recovery_time": None
-        if rec is None
-        else (math.inf if rec["recovery_time"] is None else rec["recovery_time"]),
-        "observer_angle_max": fig["observer_angle_max"],
-        "observer_velocity_max": fig["observer_velocity_max"],
-    }
+    if not (np.all(np.isfinite(theta)) and np.all(np.isfinite(signals[contract.VOLTAGE]))):
+        return False
     tail = slice(int(0.9 * ref.size), ref.size)
     band = max(STABLE_BAND[0] * float(np.ptp(ref)), STABLE_BAND[1])
-    out["stable"] = bool(np.all(np.abs(ref - theta)[tail] < band))
-    return out
+    return bool(np.all(np.abs(ref - theta)[tail] < band))
 
 
 def meets(record: dict, targets: dict) -> bool:
@@ -126,8 +86,6 @@ def skeleton(job: Job, strategy: str) -> dict:
         "seed": job.scenario.seed,
         **{f"p.{k}": v for k, v in job.values.items()},
         **dict.fromkeys(FIGURES),
-        "sensor_fault": None,
-        "fallbacks": None,
         "meets_targets": False,
         "error": "",
         "wall_s": None,
@@ -139,21 +97,28 @@ def _plain(value):
 
 
 def run_case(job: Job, strategy: str, floors: dict) -> dict:
-    """The record of one case: identification, varied values, figures, verdict or error."""
+    """The record of one case: identification, varied values, figures, verdict or error
+    (``floors``: the body's floors by move, shared by the job's strategies)."""
     record = skeleton(job, strategy)
     t0 = time.perf_counter()
+
+    def floor_of(params, before, after):
+        if (before, after) not in floors:
+            floors[before, after] = min_move_time(params, before, after, dt=FLOOR_DT)
+        return floors[before, after]
+
     try:
+        case = library()[job.case]
         scenario = with_controller(job.scenario, strategy)
         plant = scenario.node_parameters()["etv_plant"]
         physical = PhysicalParams(
             **{f.name: plant[f.name] for f in dataclasses.fields(PhysicalParams)}
         )
         health: dict = {}
-        signals = simulate(scenario, gains_for(scenario), health=health)
-        record.update(
-            {k: _plain(v) for k, v in case_figures(signals, physical, scenario, floors).items()}
-        )
-        record["sensor_fault"] = health["sensor_fault"]
+        signals = simulate(scenario, gains_for(scenario), health=health, profile=case.profile)
+        result = envelope.figures(case, strategy, scenario, signals, physical, floor_of)
+        record.update({k: _plain(v) for k, v in envelope.goal_figures(result).items()})
+        record["stable"] = stable(signals)
         record["fallbacks"] = health["fallbacks"]
         record["meets_targets"] = meets(record, job.targets)
     except Exception as exc:  # recorded, never stops the campaign

@@ -22,10 +22,19 @@ import argparse
 import dataclasses
 import signal
 import sys
+import textwrap
 import time
 from pathlib import Path
 
-from etv_bringup.sweep_cases import CASES
+
+def _case_list(library: dict) -> str:
+    groups: dict = {}
+    for name, case in library.items():
+        groups.setdefault(case.group, []).append(name)
+    return "\n".join(
+        textwrap.fill(f"{g}: {'; '.join(n)}", 88, initial_indent="  ", subsequent_indent="    ")
+        for g, n in groups.items()
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -35,9 +44,9 @@ def build_parser() -> argparse.ArgumentParser:
         prog="etv-sweep",
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
-        epilog="cases a spec may name:\n"
-        + "\n".join(f"  {name:12} {c[0]}" for name, c in CASES.items())
-        + "\n  or a shipped scenario (paper, ...) or a scenario file"
+        epilog="cases a spec may name (the envelope benchmark's; a group name selects its "
+        "cases, all selects every case):\n"
+        + _case_list(sweep_spec.library())
         + "\n\n"
         + sweep_spec.__doc__
         + "\n"

@@ -26,7 +26,7 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 
 from etv_bringup.sweep import run_job, skeleton
-from etv_bringup.sweep_spec import Job, Spec
+from etv_bringup.sweep_spec import FORMAT, Job, Spec
 
 STORE = "results.jsonl"
 CAMPAIGN = "campaign.json"
@@ -56,14 +56,24 @@ def open_store(out: Path, spec: Spec, resume: bool) -> dict[int, list[dict]]:
             f"{out} already holds {len(records)} case results; "
             "give --resume to continue that campaign, or another --out"
         )
-    if resume and meta.exists():
-        digest = json.loads(meta.read_text()).get("digest")
-        if digest != spec.digest():
+    if resume and (meta.exists() or records):
+        try:
+            stored = json.loads(meta.read_text())
+        except (OSError, ValueError):
+            stored = {}
+        if stored.get("format") != FORMAT:
+            raise CampaignError(
+                f"{out} holds results of an older etv-sweep (its own reference cases, "
+                "not the envelope cases) or no campaign.json; they cannot be resumed: "
+                "use another --out"
+            )
+        if stored.get("digest") != spec.digest():
             raise CampaignError(
                 f"{out} holds a campaign of another spec (cases, values or seed differ); "
                 "use another --out"
             )
-    meta.write_text(json.dumps({"spec": spec.path, "digest": spec.digest()}, indent=1) + "\n")
+    doc = {"spec": spec.path, "format": FORMAT, "digest": spec.digest()}
+    meta.write_text(json.dumps(doc, indent=1) + "\n")
     by_job: dict[int, list[dict]] = {}
     for r in records:
         by_job.setdefault(r["job"], []).append(r)

@@ -5,32 +5,32 @@ from __future__ import annotations
 
 import csv
 import math
+import re
 from pathlib import Path
 
 import numpy as np
 import yaml
 
 from etv_bringup.scenario import NODE_NAMES, Scenario
-from etv_bringup.sweep_cases import case_scenario
-from etv_bringup.sweep_spec import FIGURES, Spec, jobs, merged_targets
+from etv_bringup.sweep_spec import FIGURES, Spec, case_scenario, jobs, library, merged_targets
 
 UNITS = {
     "settling_ratio_max": "x floor",
     "ratio_large_max": "x floor",
     "small_excess_max": "s",
+    "overshoot_band_max": "x band",
     "overshoot_pct_max": "%",
-    "steady_state_error_max": "rad",
+    "steady_mean": "rad",
+    "steady_max": "rad",
     "tracking_rms": "rad",
-    "u_max_abs": "V",
+    "max_abs_u": "V",
     "recovery_time": "s",
-    "observer_angle_max": "rad",
-    "observer_velocity_max": "rad/s",
 }
 PLOTTED = (
     "ratio_large_max",
     "small_excess_max",
-    "overshoot_pct_max",
-    "steady_state_error_max",
+    "overshoot_band_max",
+    "steady_max",
     "tracking_rms",
     "recovery_time",
 )
@@ -120,13 +120,31 @@ def scenario_doc(scenario: Scenario) -> dict:
     return doc
 
 
+def slug(case: str) -> str:
+    """A file name for an envelope case name (``step 0 <-> pi/2`` -> ``step-0-pi-2``)."""
+    return re.sub(r"[^A-Za-z0-9.]+", "-", case).strip("-")
+
+
+def write_case(scenario: Scenario, case: str, path: Path) -> None:
+    """``scenario`` as a scenario file at ``path``, its reference the envelope case's
+    profile in a CSV file beside it (exact: every float written as its repr)."""
+    profile = library()[case].profile
+    csv_path = path.with_suffix(".csv")
+    rows = zip(profile.times.tolist(), profile.angles.tolist())
+    csv_path.write_text("time,angle\n" + "".join(f"{t!r},{a!r}\n" for t, a in rows))
+    doc = scenario_doc(scenario)
+    doc["reference"] = {**doc["reference"], "kind": "csv", "csv_path": csv_path.name}
+    path.write_text(yaml.safe_dump(doc, sort_keys=False))
+
+
 def rerun_command(spec: Spec, record: dict, out: Path) -> str:
-    """Write ``OUT/cases/case-<id>.yaml`` and return the ``etv-run`` line that reruns it."""
+    """Write ``OUT/cases/case-<id>.yaml`` (and its reference ``.csv``) and return the
+    ``etv-run`` line that reruns it."""
     job = next(jobs(spec, start=record["job"]))
     folder = out / "cases"
     folder.mkdir(exist_ok=True)
     path = folder / f"case-{record['case_id']}.yaml"
-    path.write_text(yaml.safe_dump(scenario_doc(job.scenario), sort_keys=False))
+    write_case(job.scenario, job.case, path)
     return (
         f"etv-run --scenario {path} --controller {record['strategy']} --mode lockstep "
         f"--out bags/sweep-case-{record['case_id']}"
@@ -186,7 +204,7 @@ def summary(spec: Spec, records: list[dict], out: Path, total: int, wall: float 
             yield_of([r for r in records if r["case"] == case and r["strategy"] == s])
             for s in spec.strategies
         ]
-        lines.append(f"| {Path(case).stem} | {tg} | " + " | ".join(cells) + " |")
+        lines.append(f"| {case} | {tg} | " + " | ".join(cells) + " |")
     lines.append(
         "| **all** | | "
         + " | ".join(yield_of([r for r in records if r["strategy"] == s]) for s in spec.strategies)
@@ -229,7 +247,7 @@ def summary(spec: Spec, records: list[dict], out: Path, total: int, wall: float 
         params = ", ".join(f"{k[2:]} {v:.4g}" for k, v in r.items() if k.startswith("p."))
         why = r["error"] or "; ".join(misses(r, targets[r["case"]])) or "meets every target"
         lines += [
-            f"* case {r['case_id']}: {Path(r['case']).stem}, {r['strategy']}, score "
+            f"* case {r['case_id']}: {r['case']}, {r['strategy']}, score "
             f"{_fmt(score(r, targets[r['case']]))}: {why}",
             f"  values: {params or 'nominal'}; noise seed {r['seed']}",
             f"  `{rerun_command(spec, r, out)}`",
@@ -268,7 +286,7 @@ def plots(spec: Spec, records: list[dict], folder: Path) -> list[Path]:
             ys.append(100 * sum(r["meets_targets"] for r in rs) / len(rs) if rs else 0)
         xs = np.arange(len(spec.cases)) + (k - (len(spec.strategies) - 1) / 2) * width
         ax.bar(xs, ys, width, label=s, color=colours.get(s))
-    ax.set_xticks(np.arange(len(spec.cases)), [Path(c).stem for c in spec.cases], rotation=20)
+    ax.set_xticks(np.arange(len(spec.cases)), list(spec.cases), rotation=30, ha="right")
     ax.set_ylabel("yield: cases meeting every target [%]")
     ax.set_ylim(0, 105)
     ax.set_title(f"{title}: yield ({len(records)} cases)")
@@ -300,14 +318,11 @@ def plots(spec: Spec, records: list[dict], folder: Path) -> list[Path]:
         ax.set_ylabel("share of cases <= x")
         if not drawn:
             ax.text(0.5, 0.5, "no case has this figure", ha="center", transform=ax.transAxes)
-        elif name in ("ratio_large_max", "small_excess_max", "steady_state_error_max"):
+        elif name in ("ratio_large_max", "small_excess_max", "steady_max", "tracking_rms"):
             ax.set_xscale("log")
             ax.xaxis.set_minor_formatter(NullFormatter())
-        elif name == "tracking_rms":
-            ax.set_xscale("log")
-            ax.xaxis.set_minor_formatter(NullFormatter())
-        elif name == "overshoot_pct_max":
-            ax.set_xscale("symlog", linthresh=1.0)
+        elif name == "overshoot_band_max":
+            ax.set_xscale("symlog", linthresh=0.1)
         ax.grid(alpha=0.3)
         if drawn:
             ax.legend(fontsize=7)
@@ -339,11 +354,11 @@ def plots(spec: Spec, records: list[dict], folder: Path) -> list[Path]:
             ax.set_visible(False)
         axes.flat[0].legend(fontsize=7)
         fig.suptitle(
-            f"{title}: case {Path(case).stem}, score (worst figure / target; > 1 misses) "
+            f"{title}: case {case}, score (worst figure / target; > 1 misses) "
             "against each varied parameter"
         )
         fig.tight_layout()
-        written.append(folder / f"sensitivity-{Path(case).stem}.png")
+        written.append(folder / f"sensitivity-{slug(case)}.png")
         fig.savefig(written[-1], dpi=100)
         plt.close(fig)
     return written

@@ -3,7 +3,7 @@
 A spec (YAML)::
 
     description: dv-e5 production spread
-    cases: [large-steps, limp-home, paper]   # etv_bringup.sweep_cases, scenario names or files
+    cases: [step 0.3 mid, limp-home, knock]  # envelope cases: a name, a group, or all
     strategies: [ts-pdc, switched-uio, pid]
     samples: 200          # bodies drawn from the distributions below
     seeds: 1              # noise realisations (d(t), sensor noise) per body
@@ -17,8 +17,14 @@ A spec (YAML)::
       v_supply: {uniform: [9.0, 16.0]}              # absolute values
       sensor.noise_std: {list: [1.0e-4, 2.0e-4, 4.0e-4]}   # one of them, at random
       theta0:   {grid: [0.09, 0.1, 0.11]}           # every value, crossed with every sample
-    targets:              # override the cases' targets (a figure -> its upper bound; null drops it)
-      overshoot_pct_max: 3.0
+    targets:              # override the cases' goals (a figure -> its upper bound; null drops it)
+      overshoot_band_max: 1.5
+
+The cases are those of the envelope benchmark (``etv_bringup.envelope.cases()``, seed 0),
+judged by its goals (``envelope.goals``) on the body's own bang-bang floor. The ECU
+knows the battery voltage: a varied ``v_supply`` is the plant's supply and also the
+controller's saturation and the observer's command clamp (``v_supply`` of both), so
+every strategy may use the whole supply and the floor is that supply's.
 
 Every body, noise seed and grid point runs every case with every strategy, and every
 draw depends only on ``(seed, sample, parameter name)``: a case's values are the same
@@ -29,6 +35,7 @@ sample, so a larger ``--samples`` only appends jobs (``--resume`` extends a camp
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import itertools
 import json
@@ -41,9 +48,9 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from etv_bringup import envelope
 from etv_bringup.run import CONTROLLERS
 from etv_bringup.scenario import Scenario
-from etv_bringup.sweep_cases import case_scenario
 from etv_core.errors import ParameterError
 from etv_core.parameters import PhysicalParams
 from etv_plant.plant import Disturbances, Sensor
@@ -64,18 +71,24 @@ FIGURES = (
     "ratio_large_max",
     "small_excess_max",
     "unsettled",
+    "overshoot_band_max",
     "overshoot_pct_max",
-    "steady_state_error_max",
+    "steady_mean",
+    "steady_max",
     "tracking_rms",
-    "u_max_abs",
+    "max_abs_u",
     "recovery_time",
-    "observer_angle_max",
-    "observer_velocity_max",
-    "stable",
+    "finite",
     "sensor_fault",
+    "stable",
     "fallbacks",
 )
-"""The figures every case yields (columns of the table; targets may name any of them)."""
+"""The figures every case yields: ``envelope.goal_figures``, then ``stable`` and ``fallbacks``
+(columns of the table; targets may name any of them)."""
+ENVELOPE_SEED = 0
+"""The envelope library's seed (staircase, pedal): the benchmark's."""
+FORMAT = 2
+"""The results store's format: 2, envelope cases (1, unmarked: the six cases of before)."""
 
 
 def _numeric_fields(cls, prefix: str) -> set[str]:
@@ -251,16 +264,11 @@ def parse_spec(doc, path: str = "<spec>") -> Spec:
     if isinstance(cases, str):
         cases = [cases]
     if not isinstance(cases, list) or not cases or not all(isinstance(c, str) for c in cases):
-        _fail(f"{path}: cases", "expected a non-empty list of case names or scenario files")
-    base = Path(path).parent
-    resolved = []
-    for c in cases:  # scenario files relative to the spec
-        candidate = base / c
-        resolved.append(str(candidate) if Path(c).suffix and candidate.exists() else c)
-        try:
-            case_scenario(resolved[-1])
-        except ParameterError as exc:
-            _fail(f"{path}: cases", str(exc))
+        _fail(f"{path}: cases", "expected a non-empty list of envelope case names or groups")
+    try:
+        resolved = resolve_cases(cases)
+    except ParameterError as exc:
+        _fail(f"{path}: cases", str(exc))
     strategies = doc.get("strategies", ["ts-pdc"])
     if isinstance(strategies, str):
         strategies = [strategies]
@@ -365,6 +373,39 @@ def nominal_values(scenario: Scenario) -> dict:
     return {name: float(plant.get(name, defaults.get(name, 0.0))) for name in VARIABLE}
 
 
+@functools.lru_cache(maxsize=1)
+def library() -> dict[str, envelope.Case]:
+    """The envelope cases by name."""
+    return {c.name: c for c in envelope.cases(ENVELOPE_SEED)}
+
+
+def resolve_cases(selectors: list[str]) -> tuple[str, ...]:
+    """The envelope case names a spec's ``cases`` select: a case name, a group (every case
+    of it) or ``all``; each case once, in the order given."""
+    lib = library()
+    groups: dict[str, list[str]] = {}
+    for name, case in lib.items():
+        groups.setdefault(case.group, []).append(name)
+    out: list[str] = []
+    for sel in selectors:
+        if sel in lib:
+            out.append(sel)
+        elif sel in groups or sel == "all":
+            out += groups.get(sel, list(lib))
+        else:
+            raise ParameterError(
+                f"unknown case {sel!r}: give an envelope case name, a group "
+                f"({', '.join(groups)}) or all (etv-sweep --help lists the cases)"
+            )
+    return tuple(dict.fromkeys(out))
+
+
+def case_scenario(name: str) -> tuple[Scenario, dict]:
+    """``(scenario, goals)`` of the envelope case ``name`` (no controller chosen yet)."""
+    case = library()[name]
+    return envelope.scenario(case), envelope.goals(case)
+
+
 def jobs(spec: Spec, start: int = 0) -> Iterator[Job]:
     """Every job of the campaign from index ``start``, sample by sample."""
     bases = {c: case_scenario(c) for c in spec.cases}
@@ -399,7 +440,11 @@ def merged_targets(case_targets: dict, spec: Spec) -> dict:
 def with_values(
     scenario: Scenario, values: dict, seed: int, duration: float | None = None
 ) -> Scenario:
-    """``scenario`` with the plant parameters ``values``, its noise seed and duration."""
+    """``scenario`` with the plant parameters ``values``, its noise seed and duration; a
+    varied supply is also the ECU's (controller saturation, observer clamp)."""
     sections = dict(scenario.sections)
     sections["plant"] = {**sections.get("plant", {}), **values}
+    if "v_supply" in values:
+        for node in ("controller", "observer"):
+            sections[node] = {**sections.get(node, {}), "v_supply": values["v_supply"]}
     return dataclasses.replace(scenario, sections=sections).with_overrides(duration, seed)

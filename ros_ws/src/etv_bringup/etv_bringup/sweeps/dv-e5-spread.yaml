@@ -1,9 +1,16 @@
 # Production spread of a DV-E5 class body: every physical parameter +-20 % around the
 # set the gains are designed for (uniform, independent; Kv drawn with Kt, equal in SI),
-# the supply anywhere in 9-16 V, the angle sensor's noise 1e-4 .. 4e-4 rad; every body
-# runs the six envelope-like cases with each strategy. `etv-sweep dv-e5-spread`.
+# the supply anywhere in 9-16 V (the ECU's saturation follows it), the angle sensor's
+# noise 1e-4 .. 4e-4 rad; every body runs a selection of the envelope benchmark's cases,
+# one or two per group, with each strategy. `etv-sweep dv-e5-spread`.
 description: dv-e5 +-20 % on every parameter, supply 9-16 V
-cases: [large-steps, mid-steps, small-steps, limp-home, sine-1hz, knock]
+cases:
+  - step 0.02 mid
+  - step 0.3 mid
+  - step 0 <-> pi/2
+  - limp-home 0.05 -> 0.15
+  - sine 1 Hz
+  - knock at 0.8 rad
 strategies: [ts-pdc, switched-uio, pid]
 samples: 200
 seeds: 1
