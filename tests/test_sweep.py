@@ -24,18 +24,17 @@ from etv_bringup.scenario import load_scenario
 from etv_bringup.simulate import simulate
 from etv_bringup.sweep import gains_for, run_job
 from etv_bringup.sweep_cli import main as sweep_main
-from etv_bringup.sweep_report import scenario_doc
-from etv_bringup.sweep_spec import jobs, load_spec
+from etv_bringup.sweep_report import write_case
+from etv_bringup.sweep_spec import jobs, library, load_spec
 from etv_core import contract
 
 BIN = Path(sys.executable).parent
 SPEC = {
     "description": "test campaign",
-    "cases": ["limp-home"],
+    "cases": ["limp-home 0.05 -> 0.15"],
     "strategies": ["ts-pdc", "pid"],
     "samples": 3,
     "seed": 5,
-    "duration": 1.0,
     "vary": {
         "Kt": {"spread": 0.2},
         "Kv": {"same_as": "Kt"},
@@ -77,6 +76,10 @@ def test_serial_reference_has_failed_and_finished_cases(reference):
     assert all("J must be > 0" in r["error"] for r in failed)
     ok = [r for r in records if not r["error"]]
     assert all(r["small_excess_max"] is not None and r["stable"] is not None for r in ok)
+    # the ECU saturates at the body's supply: the PID's full-voltage moves use all of it
+    pid = [r for r in ok if r["strategy"] == "pid"]
+    assert any(r["p.v_supply"] > 12.5 for r in pid) and any(r["p.v_supply"] < 11.5 for r in pid)
+    assert all(r["max_abs_u"] == pytest.approx(r["p.v_supply"]) for r in pid)
 
 
 def test_local_cluster_equals_the_serial_run_and_records_failures(reference, tmp_path, capsys):
@@ -92,7 +95,7 @@ def test_local_cluster_equals_the_serial_run_and_records_failures(reference, tmp
     assert "etv-run --scenario" in summary
     assert sorted(p.name for p in (out / "plots").iterdir()) == [
         "figures.png",
-        "sensitivity-limp-home.png",
+        "sensitivity-limp-home-0.05-0.15.png",
         "yield.png",
     ]
     # a second run without --resume refuses to mix campaigns
@@ -241,23 +244,39 @@ def test_resume_refuses_another_spec(reference, tmp_path, capsys):
     spec, _ = reference
     out = tmp_path / "out"
     out.mkdir()
-    (out / "campaign.json").write_text(json.dumps({"digest": "something else"}))
+    (out / "campaign.json").write_text(json.dumps({"format": 2, "digest": "something else"}))
     (out / "results.jsonl").write_text("")
     assert sweep_main([str(spec), "--out", str(out), "--resume", "--quiet"]) == 2
     assert "another spec" in capsys.readouterr().err
 
 
+def test_resume_refuses_a_store_of_the_older_cases(reference, tmp_path, capsys):
+    spec, _ = reference
+    out = tmp_path / "old"
+    out.mkdir()  # as the six-case etv-sweep wrote it: no format in campaign.json
+    (out / "campaign.json").write_text(json.dumps({"spec": "x", "digest": "0" * 64}))
+    (out / "results.jsonl").write_text(json.dumps({"job": 0, "case": "large-steps"}) + "\n")
+    assert sweep_main([str(spec), "--out", str(out), "--resume", "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "older etv-sweep" in err[0] and "another --out" in err[0]
+    (out / "campaign.json").unlink()  # results without any campaign.json: refused too
+    assert sweep_main([str(spec), "--out", str(out), "--resume", "--quiet"]) == 2
+    assert "older etv-sweep" in capsys.readouterr().err
+
+
 def test_a_case_reruns_through_the_lockstep_nodes_bit_for_bit(tmp_path):
-    spec = load_spec(_write(tmp_path, duration=0.3))
+    spec = load_spec(_write(tmp_path, duration=0.4))
     job = next(jobs(spec))
+    assert job.values["v_supply"] != 12.0  # the ECU's supply reaches both node suites
     path = tmp_path / "case.yaml"
-    path.write_text(yaml.safe_dump(scenario_doc(job.scenario), sort_keys=False))
+    write_case(job.scenario, job.case, path)
     for strategy in ("ts-pdc", "pid"):
         expected = with_controller(job.scenario, strategy)
         loaded = with_controller(load_scenario(str(path)), strategy)
         result = run(loaded, out=tmp_path / strategy, domain_id=next_domain_id(), progress=False)
         bag = read_bag(result.bag)
-        cores = simulate(expected, gains_for(expected))
+        profile = library()[job.case].profile
+        cores = simulate(expected, gains_for(expected), profile=profile)
         for topic in contract.DATA_TOPICS:
             np.testing.assert_array_equal(bag.topics[topic].values, cores[topic], err_msg=topic)
 

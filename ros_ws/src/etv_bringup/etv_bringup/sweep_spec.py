@@ -20,16 +20,16 @@ A spec (YAML)::
     targets:              # override the cases' goals (a figure -> its upper bound; null drops it)
       overshoot_band_max: 1.5
 
+Every body, noise seed and grid point runs every case with every strategy, and every
+draw depends only on ``(seed, sample, parameter name)``: a case's values are the same
+whatever the order, the number of workers, or ``samples``. Jobs are numbered sample by
+sample, so a larger ``--samples`` only appends jobs (``--resume`` extends a campaign).
+
 The cases are those of the envelope benchmark (``etv_bringup.envelope.cases()``, seed 0),
 judged by its goals (``envelope.goals``) on the body's own bang-bang floor. The ECU
 knows the battery voltage: a varied ``v_supply`` is the plant's supply and also the
 controller's saturation and the observer's command clamp (``v_supply`` of both), so
 every strategy may use the whole supply and the floor is that supply's.
-
-Every body, noise seed and grid point runs every case with every strategy, and every
-draw depends only on ``(seed, sample, parameter name)``: a case's values are the same
-whatever the order, the number of workers, or ``samples``. Jobs are numbered sample by
-sample, so a larger ``--samples`` only appends jobs (``--resume`` extends a campaign).
 """
 
 from __future__ import annotations

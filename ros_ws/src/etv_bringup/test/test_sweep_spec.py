@@ -8,13 +8,14 @@ import math
 import numpy as np
 import pytest
 
+from etv_bringup import envelope
 from etv_bringup.sweep import meets
 from etv_bringup.sweep_report import score
 from etv_bringup.sweep_spec import jobs, parse_spec
 from etv_core.errors import ParameterError
 
 BASE = {
-    "cases": ["limp-home", "knock"],
+    "cases": ["limp-home 0.1 -> 0.05", "knock at 0.8 rad"],
     "strategies": ["ts-pdc", "pid"],
     "samples": 4,
     "seeds": 2,
@@ -35,6 +36,7 @@ BASE = {
     [
         ({"cases": []}, "cases"),
         ({"cases": ["nope"]}, "unknown case 'nope'"),
+        ({"cases": ["large-steps"]}, "an envelope case name, a group"),
         ({"strategies": ["lqr"]}, "unknown ['lqr']"),
         ({"samples": 0}, "samples"),
         ({"seeds": 1.5}, "seeds"),
@@ -99,11 +101,36 @@ def test_draws_depend_only_on_seed_sample_and_name():
 
 def test_spec_targets_override_and_drop_the_cases_targets():
     spec = parse_spec(
-        {**BASE, "targets": {"overshoot_pct_max": 3.0, "recovery_time": None}}, "spec.yaml"
+        {**BASE, "targets": {"overshoot_band_max": 3.0, "recovery_time": None}}, "spec.yaml"
     )
     limp, knock = next(jobs(spec)), list(jobs(spec))[1]
-    assert limp.case == "limp-home" and limp.targets["overshoot_pct_max"] == 3.0
-    assert knock.case == "knock" and "recovery_time" not in knock.targets
+    assert limp.case == "limp-home 0.1 -> 0.05" and limp.targets["overshoot_band_max"] == 3.0
+    assert limp.targets["ratio_large_max"] == envelope.GOALS["ratio_large_max"]
+    assert knock.case == "knock at 0.8 rad" and "recovery_time" not in knock.targets
+    assert "ratio_large_max" not in knock.targets  # no edges: no edge goals
+
+
+def test_cases_are_envelope_names_groups_or_all_each_once():
+    names = [c.name for c in envelope.cases()]
+    knocks = [c.name for c in envelope.cases() if c.group == "knock"]
+    spec = parse_spec({**BASE, "cases": ["knock at 0.8 rad", "knock"]}, "spec.yaml")
+    assert spec.cases == tuple(knocks) and knocks[0] == "knock at 0.8 rad"
+    assert parse_spec({**BASE, "cases": "all"}, "spec.yaml").cases == tuple(names)
+    sine = next(j for j in jobs(parse_spec({**BASE, "cases": ["sine 1 Hz"]}, "spec.yaml")))
+    assert sine.targets == envelope.goals(
+        next(c for c in envelope.cases() if c.name == "sine 1 Hz")
+    )
+
+
+def test_a_varied_supply_is_the_ecus_too():
+    for job in jobs(parse_spec(BASE, "spec.yaml")):
+        v = job.values["v_supply"]
+        params = job.scenario.node_parameters()
+        assert params["etv_plant"]["v_supply"] == v
+        assert params["etv_controller"]["v_supply"] == v  # its saturation
+        assert params["etv_observer"]["v_supply"] == v  # its command clamp
+    fixed = parse_spec({**BASE, "vary": {"J": {"spread": 0.2}}}, "spec.yaml")
+    assert "v_supply" not in next(jobs(fixed)).scenario.sections["controller"]
 
 
 def test_meets_and_score_judge_every_target_and_skip_missing_figures():
