@@ -29,8 +29,6 @@ import tempfile
 import time
 from pathlib import Path
 
-import yaml
-
 GOAL = 1.7
 
 
@@ -50,8 +48,7 @@ def campaign_rate(spec, workers: int) -> tuple[float, float, float, float, int]:
     """``(cases per second, worker CPU s per case, this process's CPU s per case (client and
     scheduler), start-up seconds, cases)`` on a fresh local cluster."""
     from etv_bringup import sweep_engine as engine
-    from etv_bringup.sweep_cases import case_scenario
-    from etv_bringup.sweep_spec import jobs
+    from etv_bringup.sweep_spec import case_scenario, jobs
 
     t0 = time.perf_counter()
     client, cluster = engine.connect(workers, None)
@@ -76,13 +73,13 @@ def campaign_rate(spec, workers: int) -> tuple[float, float, float, float, int]:
 def etv_run_cost(spec, domain_id: int) -> tuple[float, float]:
     """``(wall s, CPU s)`` of one ``etv-run --mode lockstep`` of job 0 with ts-pdc (its own
     process: start-up, discovery, gains design, every node, the bag)."""
-    from etv_bringup.sweep_report import scenario_doc
+    from etv_bringup.sweep_report import write_case
     from etv_bringup.sweep_spec import jobs
 
     job = next(jobs(spec))
     tmp = Path(tempfile.mkdtemp(prefix="etv-bench-sweep-"))
     path = tmp / "case.yaml"
-    path.write_text(yaml.safe_dump(scenario_doc(job.scenario), sort_keys=False))
+    write_case(job.scenario, job.case, path)
     cmd = [str(Path(sys.executable).parent / "etv-run"), "--scenario", str(path)]
     cmd += ["--controller", "ts-pdc", "--mode", "lockstep", "--out", str(tmp / "bag")]
     cmd += ["--no-plots", "--quiet", "--domain-id", str(domain_id)]
