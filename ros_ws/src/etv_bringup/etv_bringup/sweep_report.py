@@ -299,9 +299,11 @@ def plots(spec: Spec, records: list[dict], folder: Path) -> list[Path]:
     fig, axes = plt.subplots(2, 3, figsize=(13, 7))
     for ax, name in zip(axes.flat, PLOTTED):
         bounds = {targets[c].get(name) for c in spec.cases} - {None}
+        judged = [c for c in spec.cases if name in targets[c]]  # the cases it is a target of
+        rs = [r for r in records if r["case"] in judged] if judged else records
         drawn = False
         for s in spec.strategies:
-            v = np.sort([r[name] for r in records if r["strategy"] == s and r[name] is not None])
+            v = np.sort([r[name] for r in rs if r["strategy"] == s and r[name] is not None])
             v = v[np.isfinite(v)]
             drawn = drawn or bool(v.size)
             if v.size:
@@ -318,15 +320,16 @@ def plots(spec: Spec, records: list[dict], folder: Path) -> list[Path]:
         ax.set_ylabel("share of cases <= x")
         if not drawn:
             ax.text(0.5, 0.5, "no case has this figure", ha="center", transform=ax.transAxes)
-        elif name in ("ratio_large_max", "small_excess_max", "steady_max", "tracking_rms"):
+        elif name in ("steady_max", "tracking_rms"):
             ax.set_xscale("log")
             ax.xaxis.set_minor_formatter(NullFormatter())
-        elif name == "overshoot_band_max":
-            ax.set_xscale("symlog", linthresh=0.1)
+        elif name in ("small_excess_max", "overshoot_band_max"):
+            ax.set_xscale("symlog", linthresh=1e-2 if name == "small_excess_max" else 0.1)
+            ax.set_xlim(left=0)
         ax.grid(alpha=0.3)
         if drawn:
             ax.legend(fontsize=7)
-    fig.suptitle(f"{title}: distribution of each figure over the cases (red: target)")
+    fig.suptitle(f"{title}: each figure over the cases it is a target of (red: target)")
     fig.tight_layout()
     written.append(folder / "figures.png")
     fig.savefig(written[-1], dpi=110)
