@@ -3,8 +3,8 @@
 # the supply anywhere in 9-16 V (the ECU's saturation follows it), the angle sensor's
 # noise 1e-4 .. 4e-4 rad; every body runs the envelope benchmark's cases that carry its
 # goals (small, large and full-range steps, into and across limp-home, the two sines with
-# an RMS goal, the knock) with each strategy: 200 x 8 x 3 = 4800 case runs, about 20 min
-# on 2 cores (`cases: [all]` runs all 39, about 5 x longer). `etv-sweep dv-e5-spread`.
+# an RMS goal, the knock) with each strategy: 200 x 8 x 3 = 4800 case runs, 615 s on the
+# 2 loaded cores (`cases: [all]` runs all 39, about 7 x longer). `etv-sweep dv-e5-spread`.
 description: dv-e5 +-20 % on every parameter, supply 9-16 V
 cases:
   - step 0.02 mid
