@@ -1,6 +1,6 @@
 """``etv-sweep SPEC.yaml``: a robustness campaign over parameter spread, seeds and cases.
 
-Every case (a body drawn from the spec's distributions, a noise seed, a reference case,
+Every case (a body drawn from the spec's distributions, a noise seed, an envelope case,
 a strategy) runs on the pure cores, which the lockstep node suite equals bit for bit,
 on Dask workers: a local cluster (one worker per core) or an existing one (--scheduler).
 Writes to OUT (default sweeps/<spec name>):
@@ -9,7 +9,7 @@ Writes to OUT (default sweeps/<spec name>):
   results.csv     the table: one row per case, its varied values, figures and verdict
   summary.md      yield, quantiles, the worst cases with the etv-run line to rerun each
   plots/*.png     yield per case, figure distributions, score against each parameter
-  cases/*.yaml    the worst cases as scenario files for etv-run
+  cases/*.yaml    the worst cases as scenario files for etv-run (profile: a .csv beside)
 
 Exit status: 0 every case ran (whether or not it met its targets), 1 some cases raised
 an error (recorded in the table), 2 a bad spec or option, 130 interrupted (--resume
