@@ -87,7 +87,7 @@ def simulate(
         core,
         ResidualConfig(**_prefixed(params.get("etv_observer", {}), "residual.")),
         (plate.theta_min, plate.theta_max),
-        plate.v_supply,
+        float(params.get("etv_observer", {}).get("v_supply", plate.v_supply)),
         -plate.a32,
         plate=plate,
         current_lag=electrical_lag(gains),

@@ -1,6 +1,6 @@
 """``etv-sweep SPEC.yaml``: a robustness campaign over parameter spread, seeds and cases.
 
-Every case (a body drawn from the spec's distributions, a noise seed, a reference case,
+Every case (a body drawn from the spec's distributions, a noise seed, an envelope case,
 a strategy) runs on the pure cores, which the lockstep node suite equals bit for bit,
 on Dask workers: a local cluster (one worker per core) or an existing one (--scheduler).
 Writes to OUT (default sweeps/<spec name>):
@@ -9,7 +9,7 @@ Writes to OUT (default sweeps/<spec name>):
   results.csv     the table: one row per case, its varied values, figures and verdict
   summary.md      yield, quantiles, the worst cases with the etv-run line to rerun each
   plots/*.png     yield per case, figure distributions, score against each parameter
-  cases/*.yaml    the worst cases as scenario files for etv-run
+  cases/*.yaml    the worst cases as scenario files for etv-run (profile: a .csv beside)
 
 Exit status: 0 every case ran (whether or not it met its targets), 1 some cases raised
 an error (recorded in the table), 2 a bad spec or option, 130 interrupted (--resume
@@ -22,10 +22,19 @@ import argparse
 import dataclasses
 import signal
 import sys
+import textwrap
 import time
 from pathlib import Path
 
-from etv_bringup.sweep_cases import CASES
+
+def _case_list(library: dict) -> str:
+    groups: dict = {}
+    for name, case in library.items():
+        groups.setdefault(case.group, []).append(name)
+    return "\n".join(
+        textwrap.fill(f"{g}: {'; '.join(n)}", 88, initial_indent="  ", subsequent_indent="    ")
+        for g, n in groups.items()
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -35,9 +44,9 @@ def build_parser() -> argparse.ArgumentParser:
         prog="etv-sweep",
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
-        epilog="cases a spec may name:\n"
-        + "\n".join(f"  {name:12} {c[0]}" for name, c in CASES.items())
-        + "\n  or a shipped scenario (paper, ...) or a scenario file"
+        epilog="cases a spec may name (the envelope benchmark's; a group name selects its "
+        "cases, all selects every case):\n"
+        + _case_list(sweep_spec.library())
         + "\n\n"
         + sweep_spec.__doc__
         + "\n"
