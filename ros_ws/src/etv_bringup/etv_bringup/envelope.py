@@ -288,6 +288,8 @@ the time they take beyond the floor."""
 def is_big(step: float) -> bool:
     """``|step| >= BIG_EDGE``, up to rounding (0.6 - 0.3 is 0.29999999999999993)."""
     return abs(step) >= BIG_EDGE - 1e-9
+
+
 GOALS = {
     "ratio_large_max": 1.15,  # edges >= BIG_EDGE: settling time / bang-bang floor
     "small_excess_max": 0.020,  # [s] smaller edges: settling time - floor
