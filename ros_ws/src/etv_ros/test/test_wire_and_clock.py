@@ -95,4 +95,7 @@ def test_one_clock_subscription_feeds_every_member(context):
         assert ticks["b"] == [2_500_000_000, 3_000_000_000] and ticks["a"] == [2_500_000_000]
         assert c.get_clock().now().nanoseconds == 3_000_000_000
     finally:
+        nodes = list(ex.get_nodes())
         ex.shutdown()
+        for n in nodes:  # a node left alive keeps its participant in the domain
+            n.destroy_node()
