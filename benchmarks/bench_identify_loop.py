@@ -3,96 +3,82 @@
 For bodies drawn +-40 % around dv-e5 (as bench_identify.py): record the `identify`
 scenario, identify from voltage and angle only (coefficients mode: the nominal J and R fix
 the scale), design the loop's gains on the identified set (etv-design's loop design), and
-run closed-loop cases on the body with those gains. The figures are compared with the
-nominal design on the nominal body (the issue's goal), with a design on the body's true
-set (what perfect identification would give: the part of any gap that is the body's, not
-the identification's) and with the nominal design on the body (no identification). The
-envelope case library (etv_bringup.envelope) is being built concurrently; these cases
-are this script's own:
+run cases of the envelope library (`etv_bringup.envelope`) on the body with the T-S loop.
+Two comparisons, each figure against 10 %:
 
-* paper-7s: PWM 0 <-> pi/2 at 0.2 Hz, d(t), the 0.2 rad knock at 6 s (paper scenario, 7 s)
-* small-steps: PWM 0.3 <-> 0.6 rad at 1 Hz, 3 s
-* sine: 0.2 .. 1.2 rad at 1 Hz, 3 s (figure: RMS tracking error after 0.5 s)
+* A (the issue's): the identified design on body X against the nominal design on the
+  nominal body, every figure relative to what its own body can do: settling time over
+  that body's bang-bang floor, overshoot in % of the step; steady-state error, sine
+  tracking RMS and knock recovery have no body-dependent floor here (every body can
+  follow the 1 Hz sine with a fraction of its supply) and are compared as they are.
+* B (stricter): the identified design on X against the design made from X's true
+  parameters on X: what identification costs, with the body's own limits taken out.
 
-Figures: settling ratio (settling time / the body's own bang-bang floor, worst edge),
-overshoot, steady-state error, knock recovery, sine RMS error. Goal: within 10 % of the
-nominal figures (for figures below their goal's resolution, see the printed margins).
-Usage: python benchmarks/bench_identify_loop.py [--seeds 1-4]
+Figures: ratio (worst settling / floor over the edges >= 0.1 rad), overshoot (worst, those
+edges), steady-state error (worst |e| over the holds), sine 1 Hz tracking RMS, recovery
+after the 0.05 N m knock at 0.8 rad. Overshoot and steady-state error sit at the noise
+level: besides the relative change the absolute one is printed, against a resolution
+(0.2 percentage points, a tenth of the 2 % settling band; 0.4 mrad, one quantisation
+step of the sensor). Usage: python benchmarks/bench_identify_loop.py [--seeds 1-4]
 """
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import math
 import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
 from bench_identify import draw_body
 
+from etv_bringup import envelope
 from etv_bringup.identify import identify
 from etv_bringup.identify_cli import params_text
 from etv_bringup.identify_sim import excitation_run, record_of
-from etv_bringup.loop_figures import loop_figures
-from etv_bringup.scenario import load_scenario
-from etv_bringup.simulate import simulate
-from etv_core import contract
 from etv_core.errors import DesignError
 from etv_core.parameters import PhysicalParams, as_dict
 from etv_design.synthesis import loop_gains
 
-FIGURES = ("ratio", "overshoot_pct", "sse_mrad", "recovery_ms", "sine_rms_mrad")
+CASES = (
+    "step 0.1 mid",
+    "step 0.3 low",
+    "step 0.3 high",
+    "step 0.6 mid",
+    "step 0 <-> pi/2",
+    "limp-home 0.3 -> 0.02",
+    "limp-home 0.02 -> 0.3",
+    "sine 1 Hz",
+    "knock at 0.8 rad",
+)
+BIG_EDGE = 0.1  # [rad] edges this large count for the ratio and the overshoot
+FIGURES = ("ratio", "overshoot_pct", "sse_mrad", "track_mrad", "recovery_ms")
+RESOLUTION = {"overshoot_pct": 0.2, "sse_mrad": 0.4}
+GOAL = 0.10
+PHYSICAL = ("J", "B", "Kt", "Kv", "R", "L", "m1", "D", "Fs", "theta0")
 
 
-def cases():
-    paper = load_scenario("paper").with_overrides(duration=7.0)
-    small = dataclasses.replace(
-        paper,
-        name="small-steps",
-        duration=3.0,
-        sections={
-            **paper.sections,
-            "plant": {**paper.sections["plant"], "disturbance.step_amplitude": 0.0},
-            "reference": {"kind": "pwm", "amplitude": 0.3, "offset": 0.3, "frequency": 1.0},
-        },
-    )
-    sine = dataclasses.replace(
-        small,
-        name="sine",
-        sections={
-            **small.sections,
-            "reference": {"kind": "sine", "amplitude": 1.0, "offset": 0.2, "frequency": 1.0},
-        },
-    )
-    return {"paper-7s": paper, "small-steps": small, "sine": sine}
-
-
-def run_case(scenario, body: PhysicalParams, gains) -> dict:
-    plant = {**scenario.sections["plant"], **as_dict(body)}
-    sc = dataclasses.replace(scenario, sections={**scenario.sections, "plant": plant})
-    sig = simulate(sc, gains)
-    dt = 1.0 / sc.rate_hz
-    if scenario.name == "sine":
-        err = sig[contract.REFERENCE] - sig[contract.TRUTH_ANGLE]
-        return {"sine_rms_mrad": 1e3 * float(np.sqrt(np.mean(err[int(0.5 / dt) :] ** 2)))}
-    fig = loop_figures(sig, body, dt, sc.perturbation_time)
-    out = {
-        "ratio": math.inf if fig["unsettled"] else fig["max_ratio"],
-        "overshoot_pct": fig["max_overshoot_pct"],
-        "sse_mrad": 1e3 * fig["steady_state_error_max"],
-    }
-    if fig["recovery"] is not None:
-        rt = fig["recovery"]["recovery_time"]
-        out["recovery_ms"] = math.inf if rt is None else 1e3 * rt
-    return out
-
-
-def run_all(body, gains) -> dict:
+def figures(body: PhysicalParams, gains) -> dict[str, float]:
+    """The five figures of the T-S loop with ``gains`` on ``body`` over :data:`CASES`."""
+    changes = {n: v for n, v in as_dict(body).items() if n in PHYSICAL}
+    ratio, over, sse = [], [], []
     out = {}
-    for scenario in cases().values():
-        out.update(run_case(scenario, body, gains))
+    for case in envelope.cases():
+        if case.name not in CASES:
+            continue
+        r = envelope.run_case(case, "ts-pdc", gains=gains, changes=changes)
+        for e in r["edges"]:
+            if abs(e["step"]) >= BIG_EDGE:
+                ratio.append(math.inf if e["ratio"] is None else e["ratio"])
+                over.append(e["overshoot_pct"])
+        if r["steady_max"] is not None:
+            sse.append(1e3 * r["steady_max"])
+        if case.group == "sine":
+            out["track_mrad"] = 1e3 * r["tracking_rms"]
+        if r["recovery"] is not None:
+            rt = r["recovery"]["recovery_time"]
+            out["recovery_ms"] = math.inf if rt is None else 1e3 * rt
+    out.update(ratio=max(ratio), overshoot_pct=max(over), sse_mrad=max(sse))
     return out
 
 
@@ -112,8 +98,43 @@ def design_for(path: Path):
         return loop_gains(str(path), beta=None), "beta auto (" + str(exc).split(" fixed")[0] + ")"
 
 
+def change(got: dict, ref: dict) -> dict[str, tuple[float, float]]:
+    """Per figure: (relative change, absolute change)."""
+    out = {}
+    for n in FIGURES:
+        a, b = got[n], ref[n]
+        rel = 0.0 if a == b else (a / b - 1.0 if b and math.isfinite(a / b) else math.inf)
+        out[n] = (rel, a - b)
+    return out
+
+
+def met(n: str, rel: float, diff: float) -> bool:
+    return abs(rel) <= GOAL or abs(diff) <= RESOLUTION.get(n, -1.0)
+
+
 def fmt(figs: dict) -> str:
-    return " ".join(f"{figs.get(n, float('nan')):9.3f}" for n in FIGURES)
+    return " ".join(f"{figs.get(n, float('nan')):13.3f}" for n in FIGURES)
+
+
+def report(title: str, pairs: list[tuple[int, dict]]) -> None:
+    print(f"\n{title}")
+    print("seed " + " ".join(f"{n:>21}" for n in FIGURES))
+    fails = {n: 0 for n in FIGURES}
+    for seed, ch in pairs:
+        cells = []
+        for n in FIGURES:
+            rel, diff = ch[n]
+            ok = met(n, rel, diff)
+            fails[n] += not ok
+            cells.append(f"{100 * rel:+7.1f}% ({diff:+7.3f}){' ' if ok else '!'}")
+        print(f"{seed:>4} " + " ".join(f"{c:>21}" for c in cells))
+    worst = {n: max(abs(ch[n][0]) for _, ch in pairs) for n in FIGURES}
+    print("worst" + " ".join(f"{100 * worst[n]:20.1f}%" for n in FIGURES))
+    print(
+        "met  "
+        + " ".join(f"{len(pairs) - fails[n]:>15} of {len(pairs):<3}" for n in FIGURES)
+        + f"  (within {100 * GOAL:g} % or the resolution; '!' marks a miss)"
+    )
 
 
 def main() -> int:
@@ -124,12 +145,11 @@ def main() -> int:
     nominal = PhysicalParams()
     gains_nominal = loop_gains("dv-e5")
     t0 = time.perf_counter()
-    reference = run_all(nominal, gains_nominal)
-    print(f"(nominal design on the nominal body: {time.perf_counter() - t0:.1f} s)")
-    header = f"{'':34}" + " ".join(f"{n:>9}" for n in FIGURES)
+    reference = figures(nominal, gains_nominal)
+    print(f"cases: {', '.join(CASES)}; T-S PDC + NUIO; body's floors (envelope.run_case)")
+    print(f"nominal design, nominal body: {time.perf_counter() - t0:.0f} s", flush=True)
     rows = [("nominal design, nominal body", reference)]
-    worst = {n: 0.0 for n in FIGURES}
-    worst_exact = {n: 0.0 for n in FIGURES}
+    vs_nominal, vs_true = [], []
     with tempfile.TemporaryDirectory() as tmp:
         for seed in range(a, b + 1):
             body = draw_body(seed, nominal)
@@ -137,32 +157,27 @@ def main() -> int:
             path = Path(tmp) / f"identified-{seed}.yaml"
             path.write_text(params_text(result, f"seed {seed}"))
             gains, how = design_for(path)
-            figs = run_all(body, gains)
-            rows.append((f"seed {seed}: identified design", figs))
-            print(f"seed {seed}: {how}")
             true_path = Path(tmp) / f"true-{seed}.yaml"
             true_path.write_text(params_text_of(body))
             true_gains, true_how = design_for(true_path)
-            exact = run_all(body, true_gains)
-            rows.append((f"seed {seed}: true-set design", exact))
-            rows.append((f"seed {seed}: nominal design", run_all(body, gains_nominal)))
-            print(f"seed {seed}: true set: {true_how}")
-            for n in FIGURES:
-                worst[n] = max(worst[n], abs(figs[n] / reference[n] - 1.0))
-                worst_exact[n] = max(worst_exact[n], abs(figs[n] / exact[n] - 1.0))
-            print(f"seed {seed} done ({time.perf_counter() - t0:.0f} s)", flush=True)
-    print(header)
+            figs, exact = figures(body, gains), figures(body, true_gains)
+            rows += [
+                (f"seed {seed}: identified design", figs),
+                (f"seed {seed}: true-set design", exact),
+                (f"seed {seed}: nominal design", figures(body, gains_nominal)),
+            ]
+            vs_nominal.append((seed, change(figs, reference)))
+            vs_true.append((seed, change(figs, exact)))
+            print(
+                f"seed {seed}: identified: {how}; true set: {true_how} "
+                f"({time.perf_counter() - t0:.0f} s)",
+                flush=True,
+            )
+    print(f"\n{'':32}" + " ".join(f"{n:>13}" for n in FIGURES))
     for name, figs in rows:
-        print(f"{name:34}{fmt(figs)}")
-    print(
-        "worst change, identified design on its body vs nominal/nominal: "
-        + ", ".join(f"{n} {100 * worst[n]:.1f} %" for n in FIGURES)
-        + "  (goal: within 10 %)"
-    )
-    print(
-        "worst change, identified design vs a design on the body's true set, same body: "
-        + ", ".join(f"{n} {100 * worst_exact[n]:.1f} %" for n in FIGURES)
-    )
+        print(f"{name:32}{fmt(figs)}")
+    report("A: identified design on body X vs nominal design on the nominal body", vs_nominal)
+    report("B: identified design on body X vs the design from X's true set, on X", vs_true)
     return 0
 
 

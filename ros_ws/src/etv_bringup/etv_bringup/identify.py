@@ -198,6 +198,7 @@ class _Signals:
     y1: np.ndarray  # g * omega
     y2: np.ndarray  # g * omega'
     s_omega: np.ndarray  # g * sgn(omega)
+    y_fast: np.ndarray  # the angle through the short kernel: where it crosses theta0
     moving: np.ndarray  # windows where the plate moves throughout
     fit_part: np.ndarray  # windows inside the fitted part
     check_part: np.ndarray  # windows inside the held-back part
@@ -227,13 +228,14 @@ def _signals(record: Record, holdout: float) -> _Signals:
             ok &= ~at
     moving = k.inside(ok)
     s_omega = k.apply(np.sign(speed), k.g)
+    y_fast = fast.apply(y, fast.g)
     split = int(round(y.size * (1.0 - holdout)))
     idx = np.arange(y.size)
     inside = k.inside(np.ones(y.size, bool))
     # the held-back part starts one window later, so no fitted window overlaps it
     fit_part = inside & (idx < split - k.w)
     check_part = inside & (idx > split + k.w)
-    return _Signals(k, record, y0, y1, y2, s_omega, moving, fit_part, check_part)
+    return _Signals(k, record, y0, y1, y2, s_omega, y_fast, moving, fit_part, check_part)
 
 
 def _lstsq(cols: list[np.ndarray], target: np.ndarray):
@@ -259,7 +261,7 @@ class _CoefficientModel:
         s, k = self.sig, self.sig.kernel
         gu = k.held(*_lag_held(self.u, tau, k.dt))
         damping = (1.0 - self.f) * _lag_linear(s.y1, tau, k.dt) + self.f * s.y1
-        s_theta = k.apply(np.sign(s.y0 - theta0), k.g)
+        s_theta = k.apply(np.sign(s.y_fast - theta0), k.g)
         return [gu, -damping, -(s.y0 - theta0), -s_theta, -s.s_omega]
 
     def target(self) -> np.ndarray:
@@ -278,15 +280,32 @@ def _current(record) -> np.ndarray:
 
 
 class _MechanicalModel(_CoefficientModel):
-    """With the current measured: ``omega' = (Kt/J) i - (B/J) omega - ...`` (no lag)."""
+    """With the current measured: ``omega' = (Kt/J) i - (B/J) omega - ...`` (no lag).
+
+    ``tau_e`` (L/R of the electrical fit) shapes the current between its samples."""
 
     names = ("kt_j", "b_j", "k", "lam", "mu")
+    tau_e = 0.0
 
     def columns(self, theta0: float, tau: float) -> list[np.ndarray]:
         s, k = self.sig, self.sig.kernel
-        s_theta = k.apply(np.sign(s.y0 - theta0), k.g)
-        gi = k.apply(_current(s.record), k.g)
+        s_theta = k.apply(np.sign(s.y_fast - theta0), k.g)
+        gi = k.held(*_current_held(_current(s.record), self.tau_e, k.dt))
         return [gi, -s.y1, -(s.y0 - theta0), -s_theta, -s.s_omega]
+
+
+def _current_held(i: np.ndarray, tau: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per interval, mean and first moment about the middle of a current that moves from
+    sample ``i[k]`` to ``i[k+1]`` as a first-order lag (time constant ``tau``) does under a
+    held voltage. Summing the samples instead (a current with a kink at every sample)
+    biased B by +2 % on average, up to +5 %."""
+    step = np.append(np.diff(i), 0.0)
+    if tau <= 0.0:  # linear in between
+        return i + step / 2.0, step * dt / 12.0
+    e = math.exp(-dt / tau)
+    mean = (1.0 - tau / dt * (1.0 - e)) / (1.0 - e)
+    moment = (tau * dt * e + tau * (1.0 - e) * (dt / 2.0 - tau)) / ((1.0 - e) * dt)
+    return i + step * mean, step * moment
 
 
 def _search(model, rows, lo: float, hi: float, tau: float | None):
@@ -362,6 +381,12 @@ def _check_record(record: Record, v_supply: float) -> None:
             f"the voltage is saturated at the {v_supply:g} V supply in {100 * saturated:.0f} % "
             "of the record: it carries no information on the plant"
         )
+    swing = float(np.ptp(np.clip(record.u, -v_supply, v_supply)))
+    if swing < 0.1:
+        raise IdentificationError(
+            f"no excitation: the voltage stayed within {swing:.3g} V of {record.u[0]:.3g} V "
+            "throughout (at least 0.1 V of variation needed; is this the voltage topic?)"
+        )
 
 
 def identify(
@@ -373,9 +398,9 @@ def identify(
     """Identify the body of ``record``; ``nominal`` supplies the conventions and stops."""
     nominal = nominal or PhysicalParams()
     v_supply = nominal.v_supply
-    _check_record(record, v_supply)
     if use_current and record.current is None:
         raise IdentificationError("--current asked for, but the record holds no current")
+    _check_record(record, v_supply)
     sig = _signals(record, holdout)
     if sig.fit_rows.sum() < 500:
         raise IdentificationError(
@@ -394,9 +419,11 @@ def identify(
         tau0 = nominal.L / nominal.R
 
     def fit_on(mask):
-        values, resid = _fit(model, sig.moving & mask, lo, hi, tau0)
+        electrical = _electrical(sig, v_supply, mask) if use_current else {}
         if use_current:
-            values.update(_electrical(sig, v_supply, mask))
+            model.tau_e = electrical["L"] / electrical["R"]
+        values, resid = _fit(model, sig.moving & mask, lo, hi, tau0)
+        values.update(electrical)
         return values, resid
 
     values, resid = fit_on(sig.fit_part)

@@ -10,7 +10,8 @@ BAG is a rosbag2 directory (mcap or sqlite3) or one .mcap/.db3 file, e.g. record
 std_msgs/Float64 or sensor_msgs/JointState (position for the angle, effort for the voltage
 or the current), in rad, V and A. The file written loads like any parameter set:
 ``etv-design --params params.yaml``, ``etv-plant --ros-args --params-file params.yaml``,
-``params: params.yaml`` in a scenario. Bad input: one line on stderr, exit code 2.
+``params: params.yaml`` in a scenario. Bad input: one line on stderr, exit code 2; output
+cut short by its reader (``| head``): exit code 141, no traceback.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from etv_bringup.identify import (
 )
 from etv_bringup.identify_bag import record_from_bag
 from etv_core import contract
+from etv_core.cli_exit import quiet_on_closed_pipe
 from etv_core.errors import ParameterError
 from etv_core.parameters import PhysicalParams, as_dict, as_parameter_set
 
@@ -149,6 +151,7 @@ def params_text(result: Identification, source: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+@quiet_on_closed_pipe
 def main(argv: list[str] | None = None) -> int:
     opts = build_parser().parse_args(argv)
     try:

@@ -104,7 +104,13 @@ def _record(n: int, u, y) -> Record:
         (_record(500, 1.0, np.linspace(0.1, 0.5, 500)), "record too short"),
         (_record(5000, 0.0, np.full(5000, 0.1)), "no excitation"),
         (_record(5000, 12.0, np.linspace(0.1, 1.5, 5000)), "saturated"),
-        (_record(5000, 1.0, np.r_[np.full(4990, 0.1), np.linspace(0.1, 0.2, 10)]), "motion"),
+        (_record(5000, 0.0, np.linspace(0.1, 1.5, 5000)), "the voltage stayed within 0 V"),
+        (
+            _record(
+                5000, np.arange(5000) % 2, np.r_[np.full(4990, 0.1), np.linspace(0.1, 0.2, 10)]
+            ),
+            "motion",
+        ),
     ],
 )
 def test_bad_records_say_what_is_missing(record, message):

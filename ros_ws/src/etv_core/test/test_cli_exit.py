@@ -1,0 +1,41 @@
+"""A command whose stdout reader goes away (``| head``) exits quietly with 141."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+from etv_core.cli_exit import BROKEN_PIPE
+
+SCRIPT = """
+import sys
+from etv_core.cli_exit import quiet_on_closed_pipe
+
+@quiet_on_closed_pipe
+def main():
+    for k in range(200000):
+        print("line", k)
+    return 0
+
+sys.exit(main())
+"""
+
+
+def test_closed_pipe_ends_the_command_without_a_traceback():
+    proc = subprocess.Popen(
+        [sys.executable, "-c", SCRIPT], stdout=subprocess.PIPE, stderr=subprocess.PIPE
+    )
+    assert proc.stdout.readline() == b"line 0\n"
+    proc.stdout.close()  # as head does after its lines
+    err = proc.stderr.read().decode()
+    assert proc.wait() == BROKEN_PIPE
+    assert err == ""
+
+
+def test_a_complete_run_keeps_its_exit_code():
+    out = subprocess.run(
+        [sys.executable, "-c", SCRIPT.replace("200000", "3").replace("return 0", "return 5")],
+        capture_output=True,
+        text=True,
+    )
+    assert out.returncode == 5 and out.stdout.count("line") == 3 and out.stderr == ""
