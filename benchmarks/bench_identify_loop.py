@@ -9,13 +9,14 @@ Two comparisons, each figure against 10 %:
 * A (the issue's): the identified design on body X against the nominal design on the
   nominal body, every figure relative to what its own body can do: settling time over
   that body's bang-bang floor, overshoot in % of the step; steady-state error, sine
-  tracking RMS and knock recovery have no body-dependent floor here (every body can
-  follow the 1 Hz sine with a fraction of its supply) and are compared as they are.
+  tracking RMS and knock recovery have no body-dependent floor here (the 2 Hz sine of
+  +-0.3 rad needs at most 7.1 V on these bodies, peak terms summed, of the 12 V
+  supply) and are compared as they are.
 * B (stricter): the identified design on X against the design made from X's true
   parameters on X: what identification costs, with the body's own limits taken out.
 
 Figures: ratio (worst settling / floor over the edges >= 0.1 rad), overshoot (worst, those
-edges), steady-state error (worst |e| over the holds), sine 1 Hz tracking RMS, recovery
+edges), steady-state error (worst |e| over the holds), sine 2 Hz tracking RMS, recovery
 after the 0.05 N m knock at 0.8 rad. Overshoot and steady-state error sit at the noise
 level: besides the relative change the absolute one is printed, against a resolution
 (0.2 percentage points, a tenth of the 2 % settling band; 0.4 mrad, one quantisation
@@ -48,7 +49,7 @@ CASES = (
     "step 0 <-> pi/2",
     "limp-home 0.3 -> 0.02",
     "limp-home 0.02 -> 0.3",
-    "sine 1 Hz",
+    "sine 2 Hz",
     "knock at 0.8 rad",
 )
 BIG_EDGE = 0.1  # [rad] edges this large count for the ratio and the overshoot
@@ -69,7 +70,7 @@ def figures(body: PhysicalParams, gains) -> dict[str, float]:
         r = envelope.run_case(case, "ts-pdc", gains=gains, changes=changes)
         for e in r["edges"]:
             if abs(e["step"]) >= BIG_EDGE:
-                ratio.append(math.inf if e["ratio"] is None else e["ratio"])
+                ratio.append((math.inf if e["ratio"] is None else e["ratio"], case.name))
                 over.append(e["overshoot_pct"])
         if r["steady_max"] is not None:
             sse.append(1e3 * r["steady_max"])
@@ -78,7 +79,8 @@ def figures(body: PhysicalParams, gains) -> dict[str, float]:
         if r["recovery"] is not None:
             rt = r["recovery"]["recovery_time"]
             out["recovery_ms"] = math.inf if rt is None else 1e3 * rt
-    out.update(ratio=max(ratio), overshoot_pct=max(over), sse_mrad=max(sse))
+    out.update(ratio=max(ratio)[0], overshoot_pct=max(over), sse_mrad=max(sse))
+    out["worst_edge"] = max(ratio)[1]
     return out
 
 
@@ -113,7 +115,9 @@ def met(n: str, rel: float, diff: float) -> bool:
 
 
 def fmt(figs: dict) -> str:
-    return " ".join(f"{figs.get(n, float('nan')):13.3f}" for n in FIGURES)
+    return " ".join(f"{figs.get(n, float('nan')):13.3f}" for n in FIGURES) + (
+        f"   worst ratio: {figs['worst_edge']}"
+    )
 
 
 def report(title: str, pairs: list[tuple[int, dict]]) -> None:

@@ -3,8 +3,9 @@
 Run from the repository root: ``python tools/identify_profile.py``. The profile (9.6 s) is
 followed in closed loop, so the plate never meets a stop at speed; the fitted first 7.2 s
 hold steps between operating points (saturated moves, both directions), a chirp
-0.5 -> 6 Hz around 0.7 rad and ramps (0.6 rad/s) down through limp-home to 0 and
-up (1 rad/s) to 1.1 rad; the last 2.4 s (what etv-identify holds back for validation) hold the same
+0.5 -> 4.4 Hz around 0.7 rad, a 2 Hz sine 0.01 .. 0.45 rad (through limp-home at
+speed, both ways) and ramps (0.6 rad/s) down through limp-home to 0 and up (1 rad/s)
+to 1.1 rad; the last 2.4 s (what etv-identify holds back for validation) hold the same
 kinds of motion again.
 """
 
@@ -35,12 +36,19 @@ def points() -> list[tuple[float, float]]:
         (2.4, 0.05),
     ):
         step_to(t, a)
-    t0, t1, f0, f1 = 2.8, 5.0, 0.5, 6.0
+    t0, t1, f0, f1 = 2.8, 4.2, 0.5, 6.0
     step_to(t0, 0.7)
     for k in range(1, int(round((t1 - t0) / 2e-3)) + 1):
         s = k * 2e-3
         phase = 2 * math.pi * (f0 * s + (f1 - f0) / (2 * (t1 - t0)) * s * s)
         pts.append((t0 + s, 0.7 + 0.25 * math.sin(phase)))
+    # through limp-home at speed, both ways: a plate crossing theta0 slowly is caught by
+    # the detent, and one that only rests there tells theta0 from the spring alone
+    t0, t1 = 4.25, 5.0
+    step_to(t0, 0.45)
+    for k in range(1, int(round((t1 - t0) / 2e-3)) + 1):
+        s = k * 2e-3
+        pts.append((t0 + s, 0.23 + 0.22 * math.cos(2 * math.pi * 2.0 * s)))
     step_to(5.05, 0.6)
     pts += [(6.05, 0.0), (7.15, 1.1)]
     for t, a in ((7.2, 1.2), (7.5, 0.3), (7.8, 0.8)):

@@ -472,19 +472,27 @@ def _apply(model, values, rows) -> np.ndarray:
 def _electrical(sig: _Signals, v_supply: float, mask: np.ndarray) -> dict:
     """``L i' + R i + Kv omega = u`` in its exact discrete form for a held ``u``,
     ``i[k+1] = e i[k] + (1 - e) (u[k] - Kv omega[k]) / R`` with ``e = exp(-R dt / L)``,
-    filtered by the kernel, on every window of ``mask`` (it holds at rest too)."""
+    filtered by the kernel, on every window of ``mask`` (it holds at rest too). ``omega[k]``
+    is the speed over the interval weighted as the lag weighs it, ``exp(-(t_k+1 - t) R/L)``
+    (the speed linear in between; refitted once with the ``L/R`` found): with the interval's
+    plain mean, L came out up to 8 % high on bodies with ``L/R`` under half the period."""
     k, rec = sig.kernel, sig.record
-    u = np.clip(rec.u, -v_supply, v_supply)
+    u = k.apply(np.clip(rec.u, -v_supply, v_supply), k.g)[mask]
     i = k.apply(_current(rec), k.g)
-    i_next: np.ndarray = np.append(i[1:], i[-1])
-    omega = np.append(np.diff(sig.y0), 0.0) / k.dt  # interval means of the filtered speed
-    (e, beta, gamma), _ = _lstsq([i[mask], k.apply(u, k.g)[mask], -omega[mask]], i_next[mask])
-    if not 0.0 < e < 1.0 or beta <= 0.0:
-        raise IdentificationError(
-            f"the current does not follow the voltage as a motor's does (e = {e:.4g})"
-        )
+    i_next = np.append(i[1:], i[-1])[mask]
+    slope = np.append(np.diff(sig.y1), 0.0)
+    late = 0.5  # where in the interval the weighted speed sits, as a fraction of it
+    for _ in range(2):
+        omega = (sig.y1 + late * slope)[mask]
+        (e, beta, gamma), _ = _lstsq([i[mask], u, -omega], i_next)
+        if not 0.0 < e < 1.0 or beta <= 0.0:
+            raise IdentificationError(
+                f"the current does not follow the voltage as a motor's does (e = {e:.4g})"
+            )
+        tau = -k.dt / math.log(e)
+        late = 1.0 - tau / k.dt + e / (1.0 - e)
     r = (1.0 - e) / beta
-    return {"R": r, "L": -r * k.dt / math.log(e), "Kv": gamma / beta}
+    return {"R": r, "L": tau * r, "Kv": gamma / beta}
 
 
 def _both_sides(sig: _Signals, theta0: float, least: int = 50) -> bool:
