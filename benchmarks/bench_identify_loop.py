@@ -56,6 +56,7 @@ BIG_EDGE = 0.1  # [rad] edges this large count for the ratio and the overshoot
 FIGURES = ("ratio", "overshoot_pct", "sse_mrad", "track_mrad", "recovery_ms")
 RESOLUTION = {"overshoot_pct": 0.2, "sse_mrad": 0.4}
 GOAL = 0.10
+ALPHAS = (150.0, 100.0, 70.0, 50.0)
 PHYSICAL = ("J", "B", "Kt", "Kv", "R", "L", "m1", "D", "Fs", "theta0")
 
 
@@ -90,14 +91,28 @@ def params_text_of(body: PhysicalParams) -> str:
 
 
 def design_for(path: Path):
-    """The loop design on ``path``; where the NUIO's structurally fixed eigenvalue (the
-    invariant zero of (A, D, C)) is slower than the loop's beta = 40, ``--beta auto``."""
-    try:
-        return loop_gains(str(path)), "loop design"
-    except DesignError as exc:
-        if "fixed by the structure" not in str(exc):
-            raise
-        return loop_gains(str(path), beta=None), "beta auto (" + str(exc).split(" fixed")[0] + ")"
+    """The loop design on ``path``, adapted as a user of etv-design would: where the NUIO's
+    structurally fixed eigenvalue (the invariant zero of (A, D, C)) is slower than the
+    loop's beta = 40, ``--beta auto``; where a weak motor cannot hold the decay rate
+    alpha = 150 within the supply (the peak-voltage bound), the next of 100, 70, 50."""
+    options: dict = {}
+    notes = []
+    for alpha in ALPHAS:
+        options["alpha"] = alpha
+        for _ in range(2):
+            try:
+                return loop_gains(str(path), **options), ", ".join(notes) or "loop design"
+            except DesignError as exc:
+                text = str(exc)
+                if "fixed by the structure" in text and "beta" not in options:
+                    options["beta"] = None
+                    notes.append("beta auto (" + text.split(" fixed")[0] + ")")
+                    continue
+                if "peak-voltage bound" not in text or alpha == ALPHAS[-1]:
+                    raise
+                notes.append(f"alpha {alpha:g} over the supply")
+                break
+    raise AssertionError("unreachable")
 
 
 def change(got: dict, ref: dict) -> dict[str, tuple[float, float]]:

@@ -12,6 +12,7 @@ from etv_bringup.identify import (
     IdentificationError,
     Kernel,
     Record,
+    _current_held,
     _lag_held,
     identify,
 )
@@ -57,6 +58,33 @@ def test_held_lag_filter_is_the_integral_of_the_continuous_signal():
         g = np.where(np.abs(x) < 1, (1 - x**2) ** 4, 0.0) * k.g[k.w] / dt
         ref = np.sum(g * ys) * h
         assert got[n] == pytest.approx(ref, abs=1e-3 * np.abs(u).max())
+
+
+def test_current_filter_is_the_integral_of_a_lagging_current():
+    """g * i for a current relaxing between its samples (held voltage, time constant tau),
+    against the same integral on a 100x finer grid; the plain sum of samples is off."""
+    dt, tau, fine = 1e-3, 0.6e-3, 100
+    rng = np.random.default_rng(5)
+    target = np.repeat(rng.uniform(-8, 8, 25), 8)  # u / R, changing every 8 ms
+    e, h = math.exp(-dt / tau), dt / fine
+    i = np.empty(target.size + 1)
+    i[0] = 0.0
+    for n, x in enumerate(target):
+        i[n + 1] = x + (i[n] - x) * e
+    k = Kernel(dt)
+    got = k.held(*_current_held(i[:-1], tau, dt))
+    plain = k.apply(i[:-1], k.g)
+    worst_plain = 0.0
+    for n in range(k.w + 1, target.size - k.w - 1):
+        s = np.arange(fine) * h + h / 2
+        ref = 0.0
+        for m in range(n - k.w, n + k.w):
+            x = (n * dt - (m * dt + s)) / (k.w * dt)
+            g = np.where(np.abs(x) < 1, (1 - x**2) ** 4, 0.0) * k.g[k.w] / dt
+            ref += np.sum(g * (target[m] + (i[m] - target[m]) * np.exp(-s / tau))) * h
+        assert got[n] == pytest.approx(ref, abs=1e-3 * np.abs(target).max())
+        worst_plain = max(worst_plain, abs(plain[n] - ref))
+    assert worst_plain > 1e-2 * np.abs(target).max()  # what the exact form is for
 
 
 @pytest.fixture(scope="module")
