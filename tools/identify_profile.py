@@ -3,7 +3,7 @@
 Run from the repository root: ``python tools/identify_profile.py``. The profile (9.6 s) is
 followed in closed loop, so the plate never meets a stop at speed; the fitted first 7.2 s
 hold steps between operating points (saturated moves, both directions), a chirp
-0.5 -> 4.4 Hz around 0.7 rad, a 2 Hz sine 0.01 .. 0.45 rad (through limp-home at
+0.5 -> 6 Hz around 0.7 rad (1.4 s), a 2 Hz sine 0.01 .. 0.45 rad (through limp-home at
 speed, both ways) and ramps (0.6 rad/s) down through limp-home to 0 and up (1 rad/s)
 to 1.1 rad; the last 2.4 s (what etv-identify holds back for validation) hold the same
 kinds of motion again.

@@ -261,8 +261,7 @@ class _CoefficientModel:
         s, k = self.sig, self.sig.kernel
         gu = k.held(*_lag_held(self.u, tau, k.dt))
         damping = (1.0 - self.f) * _lag_linear(s.y1, tau, k.dt) + self.f * s.y1
-        s_theta = k.apply(np.sign(s.y_fast - theta0), k.g)
-        return [gu, -damping, -(s.y0 - theta0), -s_theta, -s.s_omega]
+        return [gu, -damping, -(s.y0 - theta0), -_preload_sign(s, theta0), -s.s_omega]
 
     def target(self) -> np.ndarray:
         return self.sig.y2
@@ -289,9 +288,21 @@ class _MechanicalModel(_CoefficientModel):
 
     def columns(self, theta0: float, tau: float) -> list[np.ndarray]:
         s, k = self.sig, self.sig.kernel
-        s_theta = k.apply(np.sign(s.y_fast - theta0), k.g)
         gi = k.held(*_current_held(_current(s.record), self.tau_e, k.dt))
-        return [gi, -s.y1, -(s.y0 - theta0), -s_theta, -s.s_omega]
+        return [gi, -s.y1, -(s.y0 - theta0), -_preload_sign(s, theta0), -s.s_omega]
+
+
+def _preload_sign(sig: _Signals, theta0: float) -> np.ndarray:
+    """``g * sgn(theta - theta0)``, the crossing placed within its period (the angle through
+    the short kernel, linear in between): the residual is then continuous in theta0, where
+    the sampled sign left it flat over the gap between samples on either side (up to
+    7.5 mrad, theta0 8 % off on 2 bodies of 40)."""
+    a = sig.y_fast - theta0
+    b = np.append(a[1:], a[-1])
+    cross = (a > 0) != (b > 0)
+    at = np.where(cross, a / np.where(cross, a - b, 1.0), 0.0)  # crossing, fraction of period
+    mean = np.where(cross, np.where(a > 0, 2.0 * at - 1.0, 1.0 - 2.0 * at), np.sign(a))
+    return sig.kernel.held(mean)
 
 
 def _current_held(i: np.ndarray, tau: float, dt: float) -> tuple[np.ndarray, np.ndarray]:

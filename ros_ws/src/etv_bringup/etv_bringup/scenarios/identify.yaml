@@ -1,4 +1,4 @@
-description: "excitation for etv-identify (9.6 s): steps, a chirp and ramps through limp-home, followed in closed loop by the PID"
+description: "excitation for etv-identify (9.6 s): steps, a chirp, a sine and ramps through limp-home, followed in closed loop by the PID"
 # The plate follows identify.csv (tools/identify_profile.py) in closed loop, so every move
 # ends at a target inside 0..1.4 rad, away from the stops (-0.05, 1.65 rad): no slamming
 # into a stop at full voltage on a real body. The PID reads the measured angle only and
