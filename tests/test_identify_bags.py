@@ -159,3 +159,24 @@ def test_bad_bags_get_one_line_and_exit_2(run, tmp_path, capsys):
     _fails([tmp_path / "junk.db3"], capsys, "not a rosbag2 sqlite3 file")
     _fails([short, *RIG_TOPICS, "--current", "--current-topic", "/nope"], capsys, "/nope")
     _fails([tmp_path / "missing", *RIG_TOPICS], capsys, "no bag at")
+
+
+TOPICS = (contract.ANGLE, contract.VOLTAGE, contract.TRUTH_CURRENT)
+
+
+def test_lockstep_bag_is_read_tick_by_tick(run, tmp_path, capsys):
+    """A lockstep run's recorder stamps with the simulated clock in batches (many samples
+    share one log time): sample k of each topic is tick k at the recorded loop rate."""
+    path = tmp_path / "lockstep"
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        w.set_custom_data("log_time_clock", "ros_time_sim")
+        w.set_custom_data("loop_rate_hz", "1000.0")
+        conns = {t: w.add_connection(t, F64.__msgtype__, typestore=TS) for t in TOPICS}
+        for k in range(run[contract.ANGLE].size):
+            ns = (k // 15) * 15_000_000  # a batch of 15 ticks per log time
+            for t, c in conns.items():
+                w.write(c, ns, TS.serialize_cdr(F64(data=float(run[t][k])), F64.__msgtype__))
+    assert identify_cli.main([str(path), "--current", "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    for name in ("J", "B", "Kt", "R", "m1", "D", "Fs", "theta0"):
+        assert result["estimates"][name]["value"] == pytest.approx(getattr(BODY, name), rel=0.05)

@@ -4,7 +4,9 @@ Topics may be ``std_msgs/msg/Float64`` (angle [rad], voltage [V], current [A]) o
 ``sensor_msgs/msg/JointState`` (``position`` [rad] for the angle, ``effort`` for the
 voltage [V] or the current [A]; one joint, chosen by name or the first). Times are the
 recorder's receive times; the angle's samples set the axis, the voltage is held from
-each receipt (it acts from when it arrived), the current is interpolated.
+each receipt (it acts from when it arrived), the current is interpolated. A lockstep
+run's bag (``log_time_clock: ros_time_sim``) is stamped with the simulated clock in
+batches: there sample k of every topic is tick k (``etv_bringup.metrics.time_base``).
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ import numpy as np
 
 from etv_bag.bag_reader import Bag
 from etv_bringup.identify import IdentificationError, Record
+from etv_bringup.metrics import sample_period, time_base
 
 JOINT_STATE = "sensor_msgs/msg/JointState"
 FLOAT64 = "std_msgs/msg/Float64"
@@ -53,6 +56,9 @@ def record_from_bag(
     """The :class:`Record` of ``bag``: angle samples, held voltage, interpolated current."""
     t_y, y = topic_series(bag, angle_topic, "position", joint)
     t_u, u = topic_series(bag, voltage_topic, "effort", joint)
+    if time_base(bag) == "index":
+        i = None if current_topic is None else topic_series(bag, current_topic, "effort", joint)[1]
+        return _by_tick(bag, t_y, y, u, i)
     if t_y.size < 3:
         raise IdentificationError(f"{angle_topic} holds only {t_y.size} samples")
     steps = np.diff(t_y)
@@ -75,3 +81,16 @@ def record_from_bag(
         t_i, i = topic_series(bag, current_topic, "effort", joint)
         current = np.interp(grid, t_i, i)
     return Record(dt_ns * 1e-9, np.asarray(u, float)[idx], np.asarray(y, float), current)
+
+
+def _by_tick(bag: Bag, t_y, y, u, i) -> Record:
+    """Sample k of each topic is tick k (a lockstep run), at the run's loop rate."""
+    try:
+        dt = 1.0 / float(bag.custom_data["loop_rate_hz"])
+    except (KeyError, ValueError, ZeroDivisionError):
+        dt = sample_period(t_y)
+    if not dt:
+        raise IdentificationError("a simulated-clock bag without its loop rate")
+    n = min(y.size, u.size, y.size if i is None else i.size)
+    cut = None if i is None else np.asarray(i[:n], float)
+    return Record(dt, np.asarray(u[:n], float), np.asarray(y[:n], float), cut)
