@@ -12,6 +12,7 @@ from etv_bringup.identify import (
     IdentificationError,
     Kernel,
     Record,
+    _current_held,
     _lag_held,
     identify,
 )
@@ -59,6 +60,33 @@ def test_held_lag_filter_is_the_integral_of_the_continuous_signal():
         assert got[n] == pytest.approx(ref, abs=1e-3 * np.abs(u).max())
 
 
+def test_current_filter_is_the_integral_of_a_lagging_current():
+    """g * i for a current relaxing between its samples (held voltage, time constant tau),
+    against the same integral on a 100x finer grid; the plain sum of samples is off."""
+    dt, tau, fine = 1e-3, 0.6e-3, 100
+    rng = np.random.default_rng(5)
+    target = np.repeat(rng.uniform(-8, 8, 25), 8)  # u / R, changing every 8 ms
+    e, h = math.exp(-dt / tau), dt / fine
+    i = np.empty(target.size + 1)
+    i[0] = 0.0
+    for n, x in enumerate(target):
+        i[n + 1] = x + (i[n] - x) * e
+    k = Kernel(dt)
+    got = k.held(*_current_held(i[:-1], tau, dt))
+    plain = k.apply(i[:-1], k.g)
+    worst_plain = 0.0
+    for n in range(k.w + 1, target.size - k.w - 1):
+        s = np.arange(fine) * h + h / 2
+        ref = 0.0
+        for m in range(n - k.w, n + k.w):
+            x = (n * dt - (m * dt + s)) / (k.w * dt)
+            g = np.where(np.abs(x) < 1, (1 - x**2) ** 4, 0.0) * k.g[k.w] / dt
+            ref += np.sum(g * (target[m] + (i[m] - target[m]) * np.exp(-s / tau))) * h
+        assert got[n] == pytest.approx(ref, abs=1e-3 * np.abs(target).max())
+        worst_plain = max(worst_plain, abs(plain[n] - ref))
+    assert worst_plain > 1e-2 * np.abs(target).max()  # what the exact form is for
+
+
 @pytest.fixture(scope="module")
 def dv_e5_run():
     return excitation_run(PhysicalParams(), loop_gains("dv-e5"))
@@ -104,7 +132,13 @@ def _record(n: int, u, y) -> Record:
         (_record(500, 1.0, np.linspace(0.1, 0.5, 500)), "record too short"),
         (_record(5000, 0.0, np.full(5000, 0.1)), "no excitation"),
         (_record(5000, 12.0, np.linspace(0.1, 1.5, 5000)), "saturated"),
-        (_record(5000, 1.0, np.r_[np.full(4990, 0.1), np.linspace(0.1, 0.2, 10)]), "motion"),
+        (_record(5000, 0.0, np.linspace(0.1, 1.5, 5000)), "the voltage stayed within 0 V"),
+        (
+            _record(
+                5000, np.arange(5000) % 2, np.r_[np.full(4990, 0.1), np.linspace(0.1, 0.2, 10)]
+            ),
+            "motion",
+        ),
     ],
 )
 def test_bad_records_say_what_is_missing(record, message):
