@@ -17,7 +17,6 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import os
 import sys
 from datetime import UTC, datetime
 from pathlib import Path
@@ -34,6 +33,7 @@ from etv_bringup.metrics import (
     sample_period,
 )
 from etv_core import contract
+from etv_core.cli_exit import quiet_on_closed_pipe
 from etv_core.text import plain
 
 
@@ -393,13 +393,13 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+@quiet_on_closed_pipe
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except BrokenPipeError:  # e.g. piped into head: stop quietly
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 1
+    except BrokenPipeError:
+        raise  # quiet_on_closed_pipe: the reader went away, not an error of the bag
     except (BagReadError, MetricsError, ReindexError, OSError) as exc:
         print(f"etv-bag: error: {exc}", file=sys.stderr)
         return 2

@@ -10,9 +10,11 @@ from __future__ import annotations
 import sys
 
 from etv_bringup.run import main as run_main
+from etv_core.cli_exit import quiet_on_closed_pipe
 from etv_core.text import plain
 
 
+@quiet_on_closed_pipe
 def main(argv: list[str] | None = None) -> int:
     args = list(sys.argv[1:] if argv is None else argv)
     if any(a in ("-h", "--help") for a in args):

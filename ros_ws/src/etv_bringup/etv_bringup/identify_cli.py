@@ -175,6 +175,8 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("etv-identify: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        raise  # quiet_on_closed_pipe
     except (BagReadError, IdentificationError, ParameterError, OSError) as exc:
         print(f"etv-identify: error: {exc}", file=sys.stderr)
         return 2

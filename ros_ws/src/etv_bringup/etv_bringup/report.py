@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from etv_core import contract
+from etv_core.cli_exit import quiet_on_closed_pipe
 from etv_core.text import plain
 
 STRATEGIES = ("ts-pdc", "switched-uio", "pid")
@@ -1090,6 +1091,7 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+@quiet_on_closed_pipe
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     opts = parser.parse_args(argv)
@@ -1120,6 +1122,8 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("\netv-report: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        raise  # quiet_on_closed_pipe
     except (ValueError, OSError, RuntimeError) as exc:
         print(f"etv-report: error: {exc}", file=sys.stderr)
         return 2

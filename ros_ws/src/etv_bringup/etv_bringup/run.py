@@ -34,6 +34,7 @@ import yaml
 from etv_bag.live import DEFAULT_ADDRESS
 from etv_bringup.scenario import Scenario, describe_scenarios, load_scenario
 from etv_core import contract
+from etv_core.cli_exit import quiet_on_closed_pipe
 from etv_core.text import plain
 from etv_ros.env import prepare_ros_env
 
@@ -963,6 +964,7 @@ def _interrupt(signum, frame):
     raise KeyboardInterrupt
 
 
+@quiet_on_closed_pipe
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     opts = parser.parse_args(argv)
@@ -1009,6 +1011,8 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("\netv-run: interrupted; the bag holds what was recorded until then", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        raise  # quiet_on_closed_pipe
     except (ValueError, OSError, RuntimeError) as exc:  # RunError, no free domain
         print(f"etv-run: error: {exc}", file=sys.stderr)
         return 2

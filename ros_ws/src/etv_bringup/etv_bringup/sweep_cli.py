@@ -26,6 +26,8 @@ import textwrap
 import time
 from pathlib import Path
 
+from etv_core.cli_exit import quiet_on_closed_pipe
+
 
 def _case_list(library: dict) -> str:
     groups: dict = {}
@@ -76,6 +78,7 @@ def _interrupt(signum, frame):
     raise KeyboardInterrupt
 
 
+@quiet_on_closed_pipe
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     opts = parser.parse_args(argv)
@@ -124,6 +127,8 @@ def main(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 130
+    except BrokenPipeError:
+        raise  # quiet_on_closed_pipe
     except (ValueError, OSError, engine.CampaignError) as exc:
         print(f"etv-sweep: error: {exc}", file=sys.stderr)
         return 2

@@ -7,6 +7,7 @@ import json
 import math
 import sys
 
+from etv_core.cli_exit import quiet_on_closed_pipe
 from etv_core.errors import DesignError, ParameterError
 from etv_core.gains_format import save_gains
 from etv_core.ts_model import DEFAULT_D, DEFAULT_REGION, MEMBERSHIPS, VARIANTS, Membership
@@ -188,6 +189,7 @@ def _fail(args, message: str, code: int) -> int:
     return code
 
 
+@quiet_on_closed_pipe
 def main(argv: list[str] | None = None) -> int:
     """Run the CLI; returns the exit status (never raises for bad input)."""
     try:
