@@ -62,6 +62,12 @@ SPECS = {
     "reference_feedforward": Spec(
         "T-S law: feed the reference's velocity and acceleration forward (2-DOF)"
     ),
+    "gain_rate": Spec(
+        "T-S law: step per hold of the learned scale-down for a stronger motor, 0 = off", 0.0, 1.0
+    ),
+    "gain_deadband": Spec(
+        "T-S law: distance of the learned scale-down from 1 that is ignored", 0.0, 1.0
+    ),
     "v_supply": Spec("command saturation [V]", 0.1, 100.0),
     "fallback_ticks": Spec("consecutive rejected ticks before the safe 0 V command", 1, 1000000),
     "pid_omega": Spec("strategy pid: triple closed-loop pole [rad/s]", 1.0, 2000.0, read_only=True),

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from etv_controller.reference_ff import ReferenceDerivatives
+from etv_controller.static_gain import StaticGain
 from etv_core.errors import ParameterError
 from etv_design.pid_design import DEFAULT_OMEGA
 
@@ -58,6 +59,8 @@ class ControllerConfig:
     reference_feedforward: bool = True  # feed the reference's velocity and acceleration forward
     v_supply: float = 12.0  # saturation [V]
     fallback_ticks: int = 10  # consecutive rejected ticks before the safe 0 V command
+    gain_rate: float = 0.8  # T-S law: step of the learned motor-gain ratio per hold, 0 = off
+    gain_deadband: float = 0.05  # the learned ratio's distance from 1 ignored (friction scatter)
     pid_omega: float = DEFAULT_OMEGA  # strategy pid: triple closed-loop pole [rad/s] (pid_design)
 
     def __post_init__(self):
@@ -77,7 +80,15 @@ class ControllerConfig:
             raise ParameterError(
                 f"reference_feedforward must be true or false, got {self.reference_feedforward!r}"
             )
-        for name in ("ki", "integral_zone", "friction_band", "rest_speed", "v_supply"):
+        for name in (
+            "ki",
+            "integral_zone",
+            "friction_band",
+            "rest_speed",
+            "v_supply",
+            "gain_rate",
+            "gain_deadband",
+        ):
             v = getattr(self, name)
             if (
                 isinstance(v, bool)
@@ -88,6 +99,8 @@ class ControllerConfig:
                 raise ParameterError(f"{name} must be a finite number >= 0, got {v!r}")
         if self.v_supply <= 0:
             raise ParameterError("v_supply must be > 0")
+        if self.gain_rate > 1:
+            raise ParameterError(f"gain_rate must be within [0, 1], got {self.gain_rate!r}")
         if isinstance(self.pid_omega, bool) or not (
             isinstance(self.pid_omega, (int, float))
             and math.isfinite(self.pid_omega)
@@ -139,6 +152,8 @@ class PDCController:
         self.z = 0.0
         self.u = 0.0
         self.rejected = 0
+        self._gain = StaticGain(config.gain_rate, config.gain_deadband)
+        self._hold = None  # (static feed-forward, a hold to learn from) of the last tick
 
     def _gain_times(self, x1: float, x2: float, e1: float, e2: float) -> float:
         """``sum h_i(x) K_i e`` in plain floats (rules of weight 0 skipped)."""
@@ -151,6 +166,8 @@ class PDCController:
     def reset(self) -> None:
         self.z = 0.0
         self.u = 0.0
+        self._gain.g = 1.0
+        self._hold = None
         self._ref.reset()
         self._angles.clear()
 
@@ -181,6 +198,8 @@ class PDCController:
             return self.u
         v, a = self._ref.update(dt, y_d)
         if self._ref.edge:  # a new set point: what the integrator held belonged to the last
+            if self._hold is not None and self._hold[1]:
+                self._gain.learn(self._hold[0], self.z)
             self.z = 0.0
             self._since_edge = 0
         self._since_edge += 1
@@ -195,10 +214,14 @@ class PDCController:
             if w:
                 f2 += w * f
         u_ff = (a - self._av * v - self._a21 * (y_d - self._x10) - f2) / self._b
+        self._hold = (
+            u_ff,
+            v == 0.0 and resting and self._gain.informative(y_d - x1, y_d - self._x10),
+        )
         band = self.config.friction_band
         if v == 0.0 and band > 0.0:  # at rest the friction offsets cancel: push through stiction
             u_ff += self._mu / self._b * min(max((y_d - x1) / band, -1.0), 1.0)
-        u = u_fb + u_ff + self.z
+        u = self._gain.applied() * (u_fb + u_ff) + self.z
         rest = resting and self._since_edge > EDGE_HOLDOFF
         if rest or v != 0.0 or abs(y_d - x1) >= self.config.integral_zone:  # not on approach
             self.z = conditional_integral(self.z, y_d - x1, u, dt, self.config)
