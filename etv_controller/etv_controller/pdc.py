@@ -17,6 +17,9 @@ Strategies:
   reference edge and outside the zone. While the angle rests (same test) under a
   reference at rest, the velocity feedback and premise use the angle's rate over the
   window instead of the estimate, which drifts at rest when the plant is off design.
+  Feedback, feed-forward and friction compensation are scaled down by a ratio learned at
+  holds when the body needs less voltage than the model (a stronger motor:
+  :mod:`etv_controller.static_gain`).
   See ``docs/CONTROL.md`` for the derivation from (12), (20) and (21).
 * ``paper``: the paper's law (20), ``u = -sum h_i (K_i x_hat + y_d)``, kept so
   users can see that it does not make the angle follow ``y_d``.
