@@ -70,6 +70,12 @@ def test_lockstep_is_bit_for_bit_reproducible_and_equals_the_pure_cores(tmp_path
     assert va[contract.TRUTH_ANGLE][-1] == pytest.approx(np.pi / 2, abs=0.03)
     assert a.recorded[contract.VOLTAGE] == 600
     _check_clock(a.bag, b.bag, 600)
+    # recorded from the publishers in the process (Recorder.tap): each message stamped with
+    # the tick it was published in, the same in reruns
+    ticks = np.arange(600, dtype=np.int64) * 1_000_000
+    for bag in (read_bag(a.bag), read_bag(b.bag)):
+        for topic in contract.DATA_TOPICS + contract.SAFETY_TOPICS:
+            np.testing.assert_array_equal(bag.topics[topic].log_time, ticks, topic)
 
 
 def _check_clock(bag_a, bag_b, ticks: int) -> None:

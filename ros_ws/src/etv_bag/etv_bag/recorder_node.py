@@ -26,6 +26,13 @@ JSON). Two ways to run it:
   topic, so the loop's nodes pay no recorder callback per message and per tick.
   :meth:`Recorder.start` runs the polls on a thread of their own. The history
   depth (``contract.QOS.depth`` messages per topic) bounds how late a poll may come.
+* :meth:`Recorder.tap` (``etv-run``, polling): the single-publisher topics whose publisher is
+  in this process are recorded from the publisher itself (each publish also appends its
+  bytes to a queue the polls drain) instead of through a DDS reader: no delivery to the
+  recorder and no take per message. ``log_time`` is then the time of the publish (the tick's
+  ``/clock`` time with sim time), ``publish_time`` the system clock there; nothing can be
+  lost in between (``lost`` stays 0); another process's publisher on such a topic is not
+  recorded (the run stops on one: ``etv_bringup.run``'s domain guard).
 
 Stopping with SIGINT/SIGTERM (or :meth:`Recorder.close`) finalises the bag; a
 recorder killed outright leaves everything up to the last flush readable.
@@ -37,10 +44,10 @@ import argparse
 import importlib
 import inspect
 import json
-import struct
 import sys
 import threading
 import time
+from collections import deque
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -50,10 +57,12 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.serialization import serialize_message
 from rclpy.time import Time
 
 from etv_bag.bag_writer import Rosbag2McapWriter, bag_dir_problem, qos_profile
 from etv_core import contract
+from etv_ros.clock_master import clock_ns
 from etv_ros.qos import clock_qos, topic_qos
 
 _WITH_INFO = inspect.Signature(
@@ -91,21 +100,12 @@ def offered_qos(profile) -> list[dict]:
     ]
 
 
-def clock_time_ns(data: bytes) -> int:
-    """The time [ns] a CDR-serialised ``rosgraph_msgs/Clock`` carries (int32 sec, uint32 nanosec
-    after the 4-byte encapsulation header, whose second byte is 1 for little endian)."""
-    sec, nanosec = struct.unpack_from("<iI" if data[1] == 1 else ">iI", data, 4)
-    return sec * 1_000_000_000 + nanosec
-
-
 MATCHED_STATUS = "etv_recorder/matched"
 """Name of the recorder's status on ``contract.RECORDER_STATUS`` (publishers matched per topic)."""
 MATCHED_PERIOD = 0.2  # [s] wall clock
 POLL_PERIOD = 0.005
 """[s] wall clock between polls: 5 messages per topic at 1 kHz realtime, a batch of
 tens of ticks in lockstep, far below the history depth of 1000 messages."""
-_CLOCK_CDR = struct.Struct("<iI")
-"""``builtin_interfaces/Time`` (sec, nanosec) after the 4-byte CDR header of a Clock."""
 
 
 def default_bag_dir(root: str = "bags") -> Path:
@@ -183,6 +183,7 @@ class Recorder(Node):
         }
         self._last_seq: dict[str, int] = {}
         self._subs = {}
+        self._tapped: dict[str, deque] = {}  # topic -> (log_time, publish_time, data) to write
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         self.error: BaseException | None = None  # what ended the polling thread, if anything
@@ -263,21 +264,13 @@ class Recorder(Node):
         """Write ``taken`` ``(data, info)`` messages of ``topic``, all stamped now (``/clock``
         in sim time: each with the time it carries, so reruns stay identical); then hand
         them to the live view, if any."""
-        channel = self._channel[topic]
         if topic == contract.CLOCK_TOPIC and self._sim:
-            entries = [(clock_time_ns(d), info["source_timestamp"], d) for d, info in taken]
+            entries = [(clock_ns(d), info["source_timestamp"], d) for d, info in taken]
         else:
             now = self._now()
             entries = [(now, info["source_timestamp"], d) for d, info in taken]
-        try:
-            self._writer.add_messages(channel, entries)
-        except OSError as exc:  # disk full, I/O error
-            self._failed(exc)
+        if not self._write(topic, entries):
             return
-        if self._live is not None:
-            for log_time, _, data in entries:
-                self._live.offer(topic, data, log_time)
-        self.counts[topic] += len(taken)
         if topic in self._single_publisher:  # one publisher: its sequence numbers count up by 1
             first = taken[0][1].get("publication_sequence_number")
             last = taken[-1][1].get("publication_sequence_number")
@@ -286,6 +279,76 @@ class Recorder(Node):
             before = self._last_seq.get(topic, first - 1)
             self.lost[topic] += max(0, last - before - len(taken))
             self._last_seq[topic] = last
+
+    def _write(self, topic: str, entries: list) -> bool:
+        """Write ``(log_time, publish_time, data)`` entries of ``topic``, hand them to the live
+        view and count them; False if writing failed."""
+        try:
+            self._writer.add_messages(self._channel[topic], entries)
+        except OSError as exc:  # disk full, I/O error
+            self._failed(exc)
+            return False
+        if self._live is not None:
+            for log_time, _, data in entries:
+                self._live.offer(topic, data, log_time)
+        self.counts[topic] += len(entries)
+        return True
+
+    def tap(self, publishers) -> list[str]:
+        """Record the single-publisher topics of these in-process ``publishers`` as they are
+        published, without a DDS reader (see the module docstring); returns the topics tapped.
+        Call before :meth:`start`, from the thread that publishes."""
+        if not self.polling:
+            raise RuntimeError("Recorder.tap needs polling=True")
+        topic_of = {channel: t for t, channel in self._channel.items()}
+        sim = self._sim
+        now = self._now
+        if sim:
+            from etv_ros.clock_dispatch import ClockDispatch
+
+            dispatch = ClockDispatch.of(self.context)
+            if dispatch is not None:
+
+                def now() -> int:  # the tick being published: this process's latest /clock
+                    return dispatch.ns or 0
+
+        for pub in publishers:
+            topic = topic_of.get(pub.topic_name)
+            if topic is None or topic not in self._single_publisher or topic in self._tapped:
+                continue
+            sub = self._subs.pop(topic)
+            if sub is self._clock_sub:
+                self._clock_sub = None
+            self.destroy_subscription(sub)
+            queue = self._tapped[topic] = deque()
+            stamp = None if topic == contract.CLOCK_TOPIC and sim else now  # None: its own time
+            pub.publish = self._tapped_publish(pub, queue, stamp)
+        return list(self.tapped)
+
+    @property
+    def tapped(self) -> tuple[str, ...]:
+        """The topics recorded from their publisher in this process (:meth:`tap`)."""
+        return tuple(self._tapped)
+
+    @staticmethod
+    def _tapped_publish(pub, queue: deque, stamp):
+        """``pub.publish`` that also queues ``(log_time, publish_time, data)`` for the bag."""
+        handle, append, wall = pub.handle, queue.append, time.time_ns
+
+        def publish(msg) -> None:
+            data = msg if isinstance(msg, bytes) else serialize_message(msg)
+            with handle:
+                handle.publish_raw(data)
+            append((stamp() if stamp is not None else clock_ns(data), wall(), data))
+
+        return publish
+
+    def _drain_tapped(self, topic: str) -> int:
+        queue = self._tapped[topic]
+        entries = [queue.popleft() for _ in range(len(queue))]
+        if entries:
+            self._write(topic, entries)
+        return len(entries)
 
     @staticmethod
     def _take(sub, taken: list) -> list:
@@ -313,16 +376,16 @@ class Recorder(Node):
         """Take and write everything waiting (polling mode); returns the messages taken."""
         if self._writer.closed:
             return 0
+        clock_queue = self._tapped.get(contract.CLOCK_TOPIC)
+        if clock_queue and self._sim:  # tapped /clock: the time the untapped topics get
+            self._set_sim_ns(clock_queue[-1][0])
         if self._clock_sub is not None:
             clocks = self._take(self._clock_sub, [])
             if clocks:
-                sec, nanosec = _CLOCK_CDR.unpack_from(clocks[-1][0], 4)
-                self._sim_ns = sec * 1_000_000_000 + nanosec
-                clock = self.get_clock()  # a ROSClock: use_sim_time
-                clock.set_ros_time_override(Time(nanoseconds=self._sim_ns))  # type: ignore[attr-defined]
+                self._set_sim_ns(clock_ns(clocks[-1][0]))
                 if contract.CLOCK_TOPIC in self._subs:
                     self._record(contract.CLOCK_TOPIC, clocks)
-        n = 0
+        n = sum(self._drain_tapped(topic) for topic in self._tapped)
         for topic, sub in self._subs.items():
             if sub is self._clock_sub:
                 continue
@@ -338,6 +401,11 @@ class Recorder(Node):
             self._next_flush = now + self._flush_period
             self.flush()
         return n
+
+    def _set_sim_ns(self, ns: int) -> None:
+        self._sim_ns = ns
+        clock = self.get_clock()  # a ROSClock: use_sim_time
+        clock.set_ros_time_override(Time(nanoseconds=ns))  # type: ignore[attr-defined]
 
     def start(self) -> None:
         """Poll every ``poll_period`` on a thread of its own until :meth:`close`."""
@@ -368,7 +436,8 @@ class Recorder(Node):
 
     def matched(self) -> dict[str, int]:
         """Publishers matched to each recorded topic (0: messages would be missed)."""
-        return {t: sub.get_publisher_count() for t, sub in self._subs.items()}
+        tapped = {t: 1 for t in self._tapped}  # its one publisher, in this process
+        return {**{t: sub.get_publisher_count() for t, sub in self._subs.items()}, **tapped}
 
     def _publish_matched(self) -> None:
         """Announce the matched publishers, so a bring-up can start once all are matched."""

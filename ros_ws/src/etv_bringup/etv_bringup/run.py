@@ -321,11 +321,7 @@ def run_in_process(
         executor = make_executor(ctx)
         for node in nodes:
             executor.add_node(node)
-        nodes.append(recorder)
-        recorder.start()
-        show = _Progress(scenario.duration, progress)
-        deadline = time.monotonic() + START_TIMEOUT
-        alive = (lambda: _check_alive(far)) if far else (lambda: None)
+        master = None
         if lockstep:
             master = ClockMaster(
                 scenario.ticks,
@@ -334,6 +330,14 @@ def run_in_process(
                 answer_topic=_answer_topic(scenario),
             )
             executor.add_node(master)
+        # this process's publishers go to the bag straight from publish(), no DDS reader
+        recorder.tap(p for n in nodes + ([master] if master else []) for p in n.publishers)
+        nodes.append(recorder)
+        recorder.start()
+        show = _Progress(scenario.duration, progress)
+        deadline = time.monotonic() + START_TIMEOUT
+        alive = (lambda: _check_alive(far)) if far else (lambda: None)
+        if master is not None:
             _wait_matched(executor, nodes + [master], deadline)
             if far:
                 _wait_remote(
@@ -439,8 +443,9 @@ def _wait_remote(executor, local_nodes, master, recorder, scenario, remote, dead
     produced = _produced_topics(scenario)
 
     def ready() -> bool:
-        # /clock: this process's dispatch, the recorder's own, one per far process
-        if master is not None and master.clock_subscribers() < 2 + len(procs):
+        # /clock: this process's dispatch, the recorder's own (none if tapped), one per far process
+        own = 0 if contract.CLOCK_TOPIC in recorder.tapped else 1
+        if master is not None and master.clock_subscribers() < 1 + own + len(procs):
             return False
         if any(recorder.matched().get(t, 0) < 1 for t in produced):
             return False

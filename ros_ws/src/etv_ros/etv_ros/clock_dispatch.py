@@ -22,6 +22,7 @@ from rclpy.time import Time
 from rosgraph_msgs.msg import Clock
 
 from etv_core import contract
+from etv_ros.clock_master import clock_ns
 from etv_ros.qos import clock_qos
 
 try:
@@ -53,6 +54,11 @@ class ClockDispatch:
     """The ``/clock`` subscription of one context, shared by its lockstep nodes."""
 
     _of_context: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+    @classmethod
+    def of(cls, context) -> ClockDispatch | None:
+        """The dispatch of ``context``, if a node has joined one."""
+        return cls._of_context.get(context)
 
     @classmethod
     def join(cls, node, on_tick: OnTick | None = None) -> ClockDispatch:
@@ -87,7 +93,7 @@ class ClockDispatch:
     def _subscribe(self, node) -> None:
         self._host = node
         self._sub = node.create_subscription(
-            Clock, contract.CLOCK_TOPIC, self._on_clock, clock_qos()
+            Clock, contract.CLOCK_TOPIC, self._on_clock, clock_qos(), raw=True
         )
 
     def _prune(self) -> None:
@@ -97,9 +103,8 @@ class ClockDispatch:
             if self._members:
                 self._subscribe(self._members[0][0])
 
-    def _on_clock(self, msg: Clock) -> None:
-        stamp = msg.clock
-        self.ns = stamp.sec * 1_000_000_000 + stamp.nanosec
+    def _on_clock(self, data: bytes) -> None:
+        self.ns = clock_ns(data)
         self.messages += 1
         now = Time(nanoseconds=self.ns)
         try:

@@ -8,6 +8,7 @@ means every node has answered tick ``k``.
 
 from __future__ import annotations
 
+import struct
 import time
 
 from rclpy.node import Node
@@ -17,6 +18,19 @@ from std_msgs.msg import Float64
 
 from etv_core import contract
 from etv_ros.qos import clock_qos, topic_qos
+
+_CLOCK = struct.Struct("<4siI")  # CDR header (little endian), builtin_interfaces/Time
+
+
+def clock_cdr(ns: int) -> bytes:
+    """The serialised ``rosgraph_msgs/msg/Clock`` at ``ns`` nanoseconds (ns >= 0)."""
+    return _CLOCK.pack(b"\x00\x01\x00\x00", *divmod(ns, 1_000_000_000))
+
+
+def clock_ns(data: bytes) -> int:
+    """The time [ns] a serialised ``rosgraph_msgs/msg/Clock`` carries (either endianness)."""
+    sec, nanosec = struct.unpack_from("<iI" if data[1] == 1 else ">iI", data, 4)
+    return sec * 1_000_000_000 + nanosec
 
 
 class ClockMaster(Node):
@@ -63,10 +77,7 @@ class ClockMaster(Node):
     def _publish_next(self) -> None:
         if self.published >= self.ticks:
             return
-        ns = round(self.published * self.period * 1e9)
-        msg = Clock()
-        msg.clock.sec, msg.clock.nanosec = divmod(ns, 1_000_000_000)
-        self._pub.publish(msg)
+        self._pub.publish(clock_cdr(round(self.published * self.period * 1e9)))
         self.published += 1
 
     def _on_answer(self, _data: bytes) -> None:
