@@ -137,6 +137,7 @@ class TickLoop:
         self._at_tick = {i.topic: 0 for i in self._inputs}
         self.clock_jumps = 0
         self._required = [(i.topic, i.lag) for i in self._inputs if i.required]
+        self._specs = [(i.topic, i.lag, i.default, i.required) for i in self._inputs]
         self.timing: TickTiming | None = None
         self._subs = [
             node.create_subscription(
@@ -159,18 +160,19 @@ class TickLoop:
     def _make_cb(self, topic: str):
         inp = next(i for i in self._inputs if i.topic == topic)
         lag = inp.lag
+        received, extra, queue = self.received, self.extra, self._queues[topic]
 
         def cb(data: bytes) -> None:  # raw: the CDR bytes, no Float64 object built
             value = float64_value(data)
-            self.received[topic] += 1
+            n = received[topic] = received[topic] + 1
             if self.lockstep:
-                if self.received[topic] - 1 + lag > self._clock_tick + 1:
-                    self.extra[topic] += 1
-                self._queues[topic].append(value)
+                if n - 1 + lag > self._clock_tick + 1:
+                    extra[topic] += 1
+                queue.append(value)
                 self._try_fire()
             else:
-                if self.received[topic] - self._at_tick[topic] > 1:
-                    self.extra[topic] += 1
+                if n - self._at_tick[topic] > 1:
+                    extra[topic] += 1
                 self._latest[topic] = value
 
         gate = inp.gate
@@ -203,36 +205,38 @@ class TickLoop:
         self._clock_tick = max(self._clock_tick, tick)
         self._try_fire()
 
-    def _value_for(self, inp: Input, tick: int):
+    def _value_for(self, topic: str, lag: int, default: float, tick: int):
         """The input's value for ``tick`` in lockstep, or None while it has not arrived."""
-        index = tick - inp.lag
+        index = tick - lag
         if index < 0:
-            return inp.default
-        q = self._queues[inp.topic]
-        while q and self._popped[inp.topic] < index:
+            return default
+        q = self._queues[topic]
+        popped = self._popped[topic]
+        while q and popped < index:
             q.popleft()
-            self._popped[inp.topic] += 1
-        if q and self._popped[inp.topic] == index:
+            popped += 1
+        self._popped[topic] = popped
+        if q and popped == index:
             return q[0]
         return None
 
     def _try_fire(self) -> None:
-        received = self.received
+        received, fresh, value_for = self.received, self.fresh, self._value_for
         while self.tick <= self._clock_tick:
             tick = self.tick
             for topic, lag in self._required:  # quick test: message tick - lag not here yet
                 if received[topic] <= tick - lag:
                     return
             values = {}
-            for inp in self._inputs:
-                v = self._value_for(inp, self.tick)
-                if v is None and inp.required:
+            for topic, lag, default, required in self._specs:
+                v = value_for(topic, lag, default, tick)
+                if v is None and required:
                     return
-                values[inp.topic] = v
-            for inp in self._inputs:
-                self.fresh[inp.topic] = 0 if values[inp.topic] is None else 1
-            self._step(self.tick, values)
-            self.tick += 1
+                values[topic] = v
+            for topic, v in values.items():
+                fresh[topic] = 0 if v is None else 1
+            self._step(tick, values)
+            self.tick = tick + 1
 
     @property
     def bursts(self) -> int:
