@@ -106,6 +106,10 @@ MATCHED_PERIOD = 0.2  # [s] wall clock
 POLL_PERIOD = 0.005
 """[s] wall clock between polls: 5 messages per topic at 1 kHz realtime, a batch of
 tens of ticks in lockstep, far below the history depth of 1000 messages."""
+LOCKSTEP_POLL_PERIOD = 0.02
+"""[s] between polls of a recorder that shares its process with lockstep nodes (``etv-run``):
+batches of tens of ticks per topic and four times fewer hand-overs of the GIL to its thread
+than at :data:`POLL_PERIOD` (measured: 3.4-3.9 x real time against 2.3-2.4 x, one process)."""
 
 
 def default_bag_dir(root: str = "bags") -> Path:

@@ -274,7 +274,7 @@ def run_in_process(
     from rclpy.context import Context
     from rclpy.task import Future
 
-    from etv_bag.recorder_node import Recorder
+    from etv_bag.recorder_node import LOCKSTEP_POLL_PERIOD, POLL_PERIOD, Recorder
     from etv_ros.clock_master import ClockMaster
     from etv_ros.entry import make_executor
 
@@ -317,6 +317,7 @@ def run_in_process(
             custom_data=bag_custom_data(scenario, "lockstep" if lockstep else "realtime"),
             live=_live_bridge(live, recorded_topics(lockstep)),
             polling=True,
+            poll_period=LOCKSTEP_POLL_PERIOD if lockstep else POLL_PERIOD,
         )
         executor = make_executor(ctx)
         for node in nodes:
