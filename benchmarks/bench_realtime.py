@@ -18,8 +18,10 @@ then reads the bag and prints:
   ``/etv/voltage`` message, the estimate the controller used is the latest one that had
   arrived when the command was published, and the angle the observer used the latest one
   that had arrived when that estimate was published; arrival = publish time + the
-  topic's median transport delay (recorder receipt minus publish time). p50/p99/max over
-  the run after its first second;
+  topic's median transport delay (recorder receipt minus publish time; 0 for a topic the
+  recorder takes from its publisher in the same process, ``Recorder.tap``, where the
+  delivery to a subscriber is queued at the publish). p50/p99/max over the run after its
+  first second;
 * messages published versus recorded per topic, and messages lost (gaps in the
   publishers' sequence numbers seen by the recorder). With ``--processes one`` the
   published counts are exact (every node publishes once per tick; counted when the run
