@@ -367,7 +367,7 @@ def run_in_process(
         wall, cpu = time.monotonic() - t0, time.process_time() - cpu0
         cpu_used: float | None = None if far else cpu  # this process's alone would mislead
         published = _published_counts(nodes)
-        if lockstep:
+        if master is not None:
             published[contract.CLOCK_TOPIC] = master.published
         if lockstep and far:  # the far nodes answered every tick too
             published.update({t: ticks for t in _produced_topics(scenario)})
