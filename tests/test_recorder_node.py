@@ -114,6 +114,42 @@ def test_recorded_equals_published(ros_context, tmp_path, executor_kind):
     assert (angle.log_time >= angle.publish_time).all()  # both system clock: receipt after send
 
 
+def test_tapped_publishers_are_recorded_without_a_reader(ros_context, tmp_path):
+    """Recorder.tap (etv-run's way): the single-publisher topics of in-process publishers go
+    to the bag from publish() itself, with no DDS reader; /diagnostics (every node
+    publishes there) is still read through DDS. Every message, in order, nothing lost."""
+    recorder = Recorder(tmp_path / "tap", context=ros_context, polling=True)
+    node = rclpy.create_node("etv_test_tapped", context=ros_context)
+    pubs = _publishers(node)
+    tapped = recorder.tap(node.publishers)
+    floats = contract.DATA_TOPICS + contract.SAFETY_TOPICS
+    assert sorted(tapped) == sorted(floats) and sorted(recorder.tapped) == sorted(floats)
+    assert [s.topic_name for s in recorder.subscriptions] == [contract.DIAGNOSTICS]
+    assert all(recorder.matched()[t] == 1 for t in floats)
+    executor = make_executor(ros_context)
+    executor.add_node(node)
+    recorder.start()
+    try:
+        diag = pubs[contract.DIAGNOSTICS]
+        assert spin_until(executor, lambda: diag.get_subscription_count() > 0, timeout=20.0)
+        for k in range(N):
+            _publish_tick(pubs, k)
+        assert spin_until(executor, lambda: recorder.recorded() >= TOTAL, timeout=10.0)
+    finally:
+        executor.shutdown()
+        recorder.destroy_node()
+        node.destroy_node()
+    assert recorder.counts == {t: N for t in contract.TOPIC_TYPES}
+    assert sum(recorder.lost.values()) == 0
+    counts, values = _rosbags_counts_and_values(recorder.bag_dir)
+    assert counts == recorder.counts
+    for i, topic in enumerate(floats):
+        assert values[topic] == [k + i / 100.0 for k in range(N)], topic
+    assert values[contract.DIAGNOSTICS] == list(range(N))
+    angle = read_bag(recorder.bag_dir).topics[contract.ANGLE]
+    assert (angle.log_time <= angle.publish_time).all()  # both taken at the publish, in order
+
+
 def test_log_time_is_sim_time(ros_context, tmp_path):
     recorder = Recorder(
         tmp_path / "sim",
