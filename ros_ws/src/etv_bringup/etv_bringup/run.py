@@ -281,7 +281,7 @@ def run_in_process(
     ctx = Context()
     _init(ctx, domain_id, namespace_args(namespace, lockstep))
     nodes, far = [], []
-    executor = None
+    executor = master = None
     try:
         classes = _node_classes()
         params = node_parameters(scenario, gains)
@@ -322,7 +322,6 @@ def run_in_process(
         executor = make_executor(ctx)
         for node in nodes:
             executor.add_node(node)
-        master = None
         if lockstep:
             master = ClockMaster(
                 scenario.ticks,
@@ -391,8 +390,8 @@ def run_in_process(
         _stop(far)
         if executor is not None:
             executor.shutdown()
-        for node in nodes:
-            node.destroy_node()
+        for node in nodes + ([master] if master is not None else []):
+            node.destroy_node()  # the clock master too: it is not in nodes
         rclpy.try_shutdown(context=ctx)
 
 
