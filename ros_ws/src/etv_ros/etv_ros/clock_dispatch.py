@@ -15,7 +15,6 @@ subscription moves to another member.
 
 from __future__ import annotations
 
-import weakref
 from collections.abc import Callable
 
 from rclpy.time import Time
@@ -31,6 +30,10 @@ except ImportError:  # another rclpy layout: nothing to catch but the generic er
     InvalidHandle = RuntimeError
 
 OnTick = Callable[[int], None]
+_ATTRIBUTE = "_etv_clock_dispatch"
+"""The context holds its dispatch (which holds the members): a context and its nodes are
+garbage together once nothing else holds them (a dictionary keyed weakly by context would
+keep them alive through the value, and nodes a caller left undestroyed in the graph)."""
 
 
 def detach_time_source(node) -> None:
@@ -53,19 +56,18 @@ def _alive(node) -> bool:
 class ClockDispatch:
     """The ``/clock`` subscription of one context, shared by its lockstep nodes."""
 
-    _of_context: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-
     @classmethod
     def of(cls, context) -> ClockDispatch | None:
         """The dispatch of ``context``, if a node has joined one."""
-        return cls._of_context.get(context)
+        return getattr(context, _ATTRIBUTE, None)
 
     @classmethod
     def join(cls, node, on_tick: OnTick | None = None) -> ClockDispatch:
         """Feed ``node``'s clock (and ``on_tick``, if given) from its context's dispatch."""
-        dispatch = cls._of_context.get(node.context)
+        dispatch = cls.of(node.context)
         if dispatch is None:
-            dispatch = cls._of_context[node.context] = cls()
+            dispatch = cls()
+            setattr(node.context, _ATTRIBUTE, dispatch)
         dispatch._add(node, on_tick)
         return dispatch
 
