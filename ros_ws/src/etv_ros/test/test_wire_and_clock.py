@@ -96,3 +96,22 @@ def test_one_clock_subscription_feeds_every_member(context):
         assert c.get_clock().now().nanoseconds == 3_000_000_000
     finally:
         ex.shutdown()
+
+
+def test_a_context_and_its_undestroyed_members_are_garbage_together():
+    """The dispatch must not keep a context (and nodes a caller left undestroyed, still in
+    the graph) alive once nothing else holds it."""
+    import gc
+    import os
+    import weakref
+
+    prepare_ros_env()
+    lo = int(os.environ.get("ETV_TEST_DOMAINS", "100-189").partition("-")[0])
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=lo + os.getpid() % 10)
+    ClockDispatch.join(_sim_node("etv_test_left_alive", ctx), lambda ns: None)
+    rclpy.try_shutdown(context=ctx)
+    gone = weakref.ref(ctx)
+    del ctx
+    gc.collect()
+    assert gone() is None
