@@ -275,14 +275,14 @@ def run_in_process(
     from rclpy.context import Context
     from rclpy.task import Future
 
-    from etv_bag.recorder_node import Recorder
+    from etv_bag.recorder_node import LOCKSTEP_POLL_PERIOD, POLL_PERIOD, Recorder
     from etv_ros.clock_master import ClockMaster
     from etv_ros.entry import make_executor
 
     ctx = Context()
     _init(ctx, domain_id, namespace_args(namespace, lockstep))
     nodes, far = [], []
-    executor = None
+    executor = master = None
     try:
         classes = _node_classes()
         params = node_parameters(scenario, gains)
@@ -318,15 +318,11 @@ def run_in_process(
             custom_data=bag_custom_data(scenario, "lockstep" if lockstep else "realtime"),
             live=_live_bridge(live, recorded_topics(lockstep)),
             polling=True,
+            poll_period=LOCKSTEP_POLL_PERIOD if lockstep else POLL_PERIOD,
         )
         executor = make_executor(ctx)
         for node in nodes:
             executor.add_node(node)
-        nodes.append(recorder)
-        recorder.start()
-        show = _Progress(scenario.duration, progress)
-        deadline = time.monotonic() + START_TIMEOUT
-        alive = (lambda: _check_alive(far)) if far else (lambda: None)
         if lockstep:
             master = ClockMaster(
                 scenario.ticks,
@@ -335,6 +331,14 @@ def run_in_process(
                 answer_topic=_answer_topic(scenario),
             )
             executor.add_node(master)
+        # this process's publishers go to the bag straight from publish(), no DDS reader
+        recorder.tap(p for n in nodes + ([master] if master else []) for p in n.publishers)
+        nodes.append(recorder)
+        recorder.start()
+        show = _Progress(scenario.duration, progress)
+        deadline = time.monotonic() + START_TIMEOUT
+        alive = (lambda: _check_alive(far)) if far else (lambda: None)
+        if master is not None:
             _wait_matched(executor, nodes + [master], deadline)
             if far:
                 _wait_remote(
@@ -363,7 +367,7 @@ def run_in_process(
         wall, cpu = time.monotonic() - t0, time.process_time() - cpu0
         cpu_used: float | None = None if far else cpu  # this process's alone would mislead
         published = _published_counts(nodes)
-        if lockstep:
+        if master is not None:
             published[contract.CLOCK_TOPIC] = master.published
         if lockstep and far:  # the far nodes answered every tick too
             published.update({t: ticks for t in _produced_topics(scenario)})
@@ -387,8 +391,8 @@ def run_in_process(
         _stop(far)
         if executor is not None:
             executor.shutdown()
-        for node in nodes:
-            node.destroy_node()
+        for node in nodes + ([master] if master is not None else []):
+            node.destroy_node()  # the clock master too: it is not in nodes
         rclpy.try_shutdown(context=ctx)
 
 
@@ -440,8 +444,9 @@ def _wait_remote(executor, local_nodes, master, recorder, scenario, remote, dead
     produced = _produced_topics(scenario)
 
     def ready() -> bool:
-        # /clock: this process's dispatch, the recorder's own, one per far process
-        if master is not None and master.clock_subscribers() < 2 + len(procs):
+        # /clock: this process's dispatch, the recorder's own (none if tapped), one per far process
+        own = 0 if contract.CLOCK_TOPIC in recorder.tapped else 1
+        if master is not None and master.clock_subscribers() < 1 + own + len(procs):
             return False
         if any(recorder.matched().get(t, 0) < 1 for t in produced):
             return False

@@ -15,13 +15,13 @@ subscription moves to another member.
 
 from __future__ import annotations
 
-import weakref
 from collections.abc import Callable
 
 from rclpy.time import Time
 from rosgraph_msgs.msg import Clock
 
 from etv_core import contract
+from etv_ros.clock_master import clock_ns
 from etv_ros.qos import clock_qos
 
 try:
@@ -30,6 +30,10 @@ except ImportError:  # another rclpy layout: nothing to catch but the generic er
     InvalidHandle = RuntimeError
 
 OnTick = Callable[[int], None]
+_ATTRIBUTE = "_etv_clock_dispatch"
+"""The context holds its dispatch (which holds the members): a context and its nodes are
+garbage together once nothing else holds them (a dictionary keyed weakly by context would
+keep them alive through the value, and nodes a caller left undestroyed in the graph)."""
 
 
 def detach_time_source(node) -> None:
@@ -52,14 +56,18 @@ def _alive(node) -> bool:
 class ClockDispatch:
     """The ``/clock`` subscription of one context, shared by its lockstep nodes."""
 
-    _of_context: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+    @classmethod
+    def of(cls, context) -> ClockDispatch | None:
+        """The dispatch of ``context``, if a node has joined one."""
+        return getattr(context, _ATTRIBUTE, None)
 
     @classmethod
     def join(cls, node, on_tick: OnTick | None = None) -> ClockDispatch:
         """Feed ``node``'s clock (and ``on_tick``, if given) from its context's dispatch."""
-        dispatch = cls._of_context.get(node.context)
+        dispatch = cls.of(node.context)
         if dispatch is None:
-            dispatch = cls._of_context[node.context] = cls()
+            dispatch = cls()
+            setattr(node.context, _ATTRIBUTE, dispatch)
         dispatch._add(node, on_tick)
         return dispatch
 
@@ -87,7 +95,7 @@ class ClockDispatch:
     def _subscribe(self, node) -> None:
         self._host = node
         self._sub = node.create_subscription(
-            Clock, contract.CLOCK_TOPIC, self._on_clock, clock_qos()
+            Clock, contract.CLOCK_TOPIC, self._on_clock, clock_qos(), raw=True
         )
 
     def _prune(self) -> None:
@@ -97,9 +105,8 @@ class ClockDispatch:
             if self._members:
                 self._subscribe(self._members[0][0])
 
-    def _on_clock(self, msg: Clock) -> None:
-        stamp = msg.clock
-        self.ns = stamp.sec * 1_000_000_000 + stamp.nanosec
+    def _on_clock(self, data: bytes) -> None:
+        self.ns = clock_ns(data)
         self.messages += 1
         now = Time(nanoseconds=self.ns)
         try:
