@@ -156,7 +156,8 @@ class PDCController:
         self.u = 0.0
         self.rejected = 0
         self._gain = StaticGain(config.gain_rate, config.gain_deadband)
-        self._hold = None  # (static feed-forward, a hold to learn from) of the last tick
+        self._hold: tuple[float, bool] | None = None  # (static feed-forward, a hold to learn
+        # from) of the last tick
 
     def _gain_times(self, x1: float, x2: float, e1: float, e2: float) -> float:
         """``sum h_i(x) K_i e`` in plain floats (rules of weight 0 skipped)."""

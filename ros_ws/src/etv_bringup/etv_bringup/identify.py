@@ -298,7 +298,7 @@ def _preload_sign(sig: _Signals, theta0: float) -> np.ndarray:
     the sampled sign left it flat over the gap between samples on either side (up to
     7.5 mrad, theta0 8 % off on 2 bodies of 40)."""
     a = sig.y_fast - theta0
-    b = np.append(a[1:], a[-1])
+    b: np.ndarray = np.append(a[1:], a[-1])
     cross = (a > 0) != (b > 0)
     at = np.where(cross, a / np.where(cross, a - b, 1.0), 0.0)  # crossing, fraction of period
     mean = np.where(cross, np.where(a > 0, 2.0 * at - 1.0, 1.0 - 2.0 * at), np.sign(a))
@@ -310,7 +310,7 @@ def _current_held(i: np.ndarray, tau: float, dt: float) -> tuple[np.ndarray, np.
     sample ``i[k]`` to ``i[k+1]`` as a first-order lag (time constant ``tau``) does under a
     held voltage. Summing the samples instead (a current with a kink at every sample)
     biased B by +2 % on average, up to +5 %."""
-    step = np.append(np.diff(i), 0.0)
+    step: np.ndarray = np.append(np.diff(i), 0.0)
     if tau <= 0.0:  # linear in between
         return i + step / 2.0, step * dt / 12.0
     e = math.exp(-dt / tau)
@@ -491,7 +491,7 @@ def _electrical(sig: _Signals, v_supply: float, mask: np.ndarray) -> dict:
     u = k.apply(np.clip(rec.u, -v_supply, v_supply), k.g)[mask]
     i = k.apply(_current(rec), k.g)
     i_next = np.append(i[1:], i[-1])[mask]
-    slope = np.append(np.diff(sig.y1), 0.0)
+    slope: np.ndarray = np.append(np.diff(sig.y1), 0.0)
     late = 0.5  # where in the interval the weighted speed sits, as a fraction of it
     for _ in range(2):
         omega = (sig.y1 + late * slope)[mask]
