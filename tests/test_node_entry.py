@@ -87,3 +87,24 @@ def test_gains_given_twice_is_refused(tmp_path, domain_id):
             )
     finally:
         rclpy.try_shutdown(context=ctx)
+
+
+def test_ctrl_c_during_start_up_prints_no_traceback(domain_id):
+    """SIGINT 50 ms after the start lands while rclpy is still importing (about a second)."""
+    import os
+    import signal
+    import time
+
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
+    proc = subprocess.Popen(
+        [str(Path(sys.executable).parent / "etv-plant")],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
+    assert proc.returncode in (0, 130)  # 130 while importing, 0 once the node spun

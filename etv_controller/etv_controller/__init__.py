@@ -12,3 +12,8 @@ Modules:
 """
 
 __all__ = ["fallback", "node", "pdc", "pid", "strategies", "switched"]
+
+from etv_core.cli_exit import lazy_main
+
+# the console scripts (pyproject.toml, setup.py): each imports its module when it runs
+main = lazy_main("etv_controller.node:main")

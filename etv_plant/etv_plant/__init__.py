@@ -9,3 +9,8 @@ Modules:
 """
 
 __all__ = ["faults", "min_time", "node", "plant"]
+
+from etv_core.cli_exit import lazy_main
+
+# the console scripts (pyproject.toml, setup.py): each imports its module when it runs
+main = lazy_main("etv_plant.node:main")

@@ -7,3 +7,8 @@ Modules:
 """
 
 __all__ = ["node", "profiles"]
+
+from etv_core.cli_exit import lazy_main
+
+# the console scripts (pyproject.toml, setup.py): each imports its module when it runs
+main = lazy_main("etv_reference.node:main")

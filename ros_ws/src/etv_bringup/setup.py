@@ -33,12 +33,12 @@ setup(
     zip_safe=False,
     entry_points={
         "console_scripts": [
-            "etv-bag = etv_bringup.bag_cli:main",
-            "etv-identify = etv_bringup.identify_cli:main",
-            "etv-run = etv_bringup.run:main",
-            "etv-demo = etv_bringup.demo:main",
-            "etv-report = etv_bringup.report:main",
-            "etv-sweep = etv_bringup.sweep_cli:main",
+            "etv-bag = etv_bringup:bag_main",
+            "etv-identify = etv_bringup:identify_main",
+            "etv-run = etv_bringup:run_main",
+            "etv-demo = etv_bringup:demo_main",
+            "etv-report = etv_bringup:report_main",
+            "etv-sweep = etv_bringup:sweep_main",
         ]
     },
 )

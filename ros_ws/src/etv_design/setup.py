@@ -27,5 +27,5 @@ setup(
     install_requires=["setuptools"],
     extras_require={"test": ["pytest"]},
     zip_safe=False,
-    entry_points={"console_scripts": ["etv-design = etv_design.cli:main"]},
+    entry_points={"console_scripts": ["etv-design = etv_design:main"]},
 )

@@ -10,3 +10,8 @@ Modules:
 """
 
 __all__ = ["bag_reader", "bag_writer", "live", "recorder_node"]
+
+from etv_core.cli_exit import lazy_main
+
+# the console scripts (pyproject.toml, setup.py): each imports its module when it runs
+record_main = lazy_main("etv_bag.recorder_node:main")

@@ -31,3 +31,13 @@ __all__ = [
     "simulate",
     "summary",
 ]
+
+from etv_core.cli_exit import lazy_main
+
+# the console scripts (pyproject.toml, setup.py): each imports its module when it runs
+bag_main = lazy_main("etv_bringup.bag_cli:main")
+identify_main = lazy_main("etv_bringup.identify_cli:main")
+run_main = lazy_main("etv_bringup.run:main")
+demo_main = lazy_main("etv_bringup.demo:main")
+report_main = lazy_main("etv_bringup.report:main")
+sweep_main = lazy_main("etv_bringup.sweep_cli:main")

@@ -1,8 +1,11 @@
-"""Shared by the command-line entry points: a reader that closes the pipe ends them quietly."""
+"""Shared by the command-line entry points: a reader that closes the pipe ends them quietly,
+and Ctrl-C while they still import (rclpy, numpy: about a second) ends them without a
+traceback."""
 
 from __future__ import annotations
 
 import functools
+import importlib
 import os
 import sys
 from collections.abc import Callable
@@ -28,3 +31,24 @@ def quiet_on_closed_pipe(main: Callable[..., int]) -> Callable[..., int]:
             return BROKEN_PIPE
 
     return guarded
+
+
+INTERRUPTED = 128 + 2
+"""Exit code of a command stopped by Ctrl-C (SIGINT)."""
+
+
+def lazy_main(target: str) -> Callable[..., int]:
+    """The console script's ``main`` for ``"module:function"``: the module is imported when the
+    command runs, inside the guard, so Ctrl-C during the import exits 130 quietly (a console
+    script importing the module itself shows the import's traceback)."""
+
+    def main(*args, **kwargs) -> int:
+        module, _, name = target.partition(":")
+        try:
+            run = getattr(importlib.import_module(module), name)
+        except KeyboardInterrupt:
+            return INTERRUPTED
+        return run(*args, **kwargs)
+
+    main.__doc__ = f"Run ``{target}``, imported on the call."
+    return main

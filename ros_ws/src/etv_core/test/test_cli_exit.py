@@ -39,3 +39,13 @@ def test_a_complete_run_keeps_its_exit_code():
         text=True,
     )
     assert out.returncode == 5 and out.stdout.count("line") == 3 and out.stderr == ""
+
+
+def test_ctrl_c_while_the_command_imports_exits_130(tmp_path, monkeypatch):
+    from etv_core.cli_exit import INTERRUPTED, lazy_main
+
+    (tmp_path / "slow_to_import.py").write_text("raise KeyboardInterrupt\n")
+    (tmp_path / "fine.py").write_text("def main(argv=None):\n    return len(argv)\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    assert lazy_main("slow_to_import:main")() == INTERRUPTED == 130
+    assert lazy_main("fine:main")(["a", "b"]) == 2  # arguments and exit code pass through

@@ -25,3 +25,8 @@ __all__ = [
     "switched_design",
     "synthesis",
 ]
+
+from etv_core.cli_exit import lazy_main
+
+# the console scripts (pyproject.toml, setup.py): each imports its module when it runs
+main = lazy_main("etv_design.cli:main")
