@@ -137,7 +137,10 @@ def connect(workers: int | None, scheduler: str | None):
         host="127.0.0.1",
         dashboard_address=None,  # no dashboard; its HTTP endpoints on loopback, any port:
         scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
-        silence_logs=logging.ERROR,
+        # workers log only what is fatal: a worker still beating while the campaign stops
+        # (Ctrl-C) logs the closed scheduler as an ERROR with a traceback; a failing case
+        # reaches the results as its error, a lost worker as the job's error
+        silence_logs=logging.CRITICAL,
     )
     return Client(cluster), cluster
 
