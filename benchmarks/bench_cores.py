@@ -25,16 +25,12 @@ GOAL = 15.0
 
 
 def one_run(seconds: float, gains, scenario):
-    from etv_bringup.simulate import build_cores
+    from etv_bringup.simulate import build_cores, monitored_observer
     from etv_controller.fallback import SafeController
-    from etv_observer.residual import MonitoredObserver, ResidualConfig
 
     sc = scenario.with_overrides(duration=seconds)
     plant, reference, core, controller = build_cores(sc, gains)
-    plate = gains.reduced_params()
-    observer = MonitoredObserver(
-        core, ResidualConfig(), (plate.theta_min, plate.theta_max), plate.v_supply
-    )
+    observer = monitored_observer(core, gains, sc.node_parameters().get("etv_observer", {}))
     safe = SafeController(controller, controller.config.fallback_ticks)
     dt = 1.0 / sc.rate_hz
     n = sc.ticks

@@ -69,6 +69,22 @@ def build_cores(scenario: Scenario, gains, profile: Profile | None = None):
     return plant, reference, observer, controller
 
 
+def monitored_observer(core, gains, observer_params: dict) -> MonitoredObserver:
+    """The observer core inside its residual monitor, as ``etv-observer`` builds it: the
+    supply it clamps commands at, the body data of the model-error tolerance and the
+    command's lag through the current."""
+    plate = gains.reduced_params()
+    return MonitoredObserver(
+        core,
+        ResidualConfig(**_prefixed(observer_params, "residual.")),
+        (plate.theta_min, plate.theta_max),
+        float(observer_params.get("v_supply", plate.v_supply)),
+        -plate.a32,
+        plate=plate,
+        current_lag=electrical_lag(gains),
+    )
+
+
 def simulate(
     scenario: Scenario, gains, health: dict | None = None, profile: Profile | None = None
 ) -> dict[str, np.ndarray]:
@@ -83,15 +99,7 @@ def simulate(
     params = scenario.node_parameters()
     faults = FaultInjector(Faults(**_prefixed(params["etv_plant"], "fault.")))
     plate = gains.reduced_params()
-    observer = MonitoredObserver(
-        core,
-        ResidualConfig(**_prefixed(params.get("etv_observer", {}), "residual.")),
-        (plate.theta_min, plate.theta_max),
-        float(params.get("etv_observer", {}).get("v_supply", plate.v_supply)),
-        -plate.a32,
-        plate=plate,
-        current_lag=electrical_lag(gains),
-    )
+    observer = monitored_observer(core, gains, params.get("etv_observer", {}))
     safe = SafeController(controller, controller.config.fallback_ticks)
     monitor = Level2Monitor(
         MonitorConfig(**_prefixed(params.get("etv_controller", {}), "monitor.")),
