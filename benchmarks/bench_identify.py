@@ -19,7 +19,7 @@ import time
 
 import numpy as np
 
-from etv_bringup.identify import IdentificationError, identify
+from etv_bringup.identify import PHYSICAL, IdentificationError, coefficients, identify
 from etv_bringup.identify_sim import excitation_run, record_of
 from etv_core import contract
 from etv_core.parameters import PhysicalParams, load_parameter_set
@@ -42,16 +42,7 @@ def draw_body(seed: int, nominal: PhysicalParams) -> PhysicalParams:
 
 
 def truth(p: PhysicalParams) -> dict[str, float]:
-    return {
-        "b": p.Kt / (p.R * p.J),
-        "a": (p.Kt * p.Kv / p.R + p.B) / p.J,
-        "k": p.m1 / p.J,
-        "lam": p.D / p.J,
-        "mu": p.Fs / p.J,
-        "theta0": p.theta0,
-        "tau": p.L / p.R,
-        **{n: getattr(p, n) for n in ("J", "B", "Kt", "R", "L", "m1", "D", "Fs")},
-    }
+    return {**coefficients(p), **{n: getattr(p, n) for n in PHYSICAL}}
 
 
 def errors(result, p: PhysicalParams) -> dict[str, float]:

@@ -4,14 +4,29 @@ Modules:
 
 * ``fallback``: The controller's safety layer: input plausibility and the fallback to a safe
   command.
+* ``monitor``: Level-2 function monitoring, as the E-Gas concept has it (pure core, no ROS).
 * ``node``: etv-controller: the T-S fuzzy PDC controller as a ROS 2 node.
 * ``pdc``: The PDC controller core: update(dt, x_hat, y_d) -> u.
 * ``pid``: The PID baseline's discrete core (design: etv_design.pid_design).
+* ``reference_ff``: The reference's velocity and acceleration, from its samples, for the 2-DOF
+  tracking law.
+* ``static_gain``: The tracking law's scale-down for a motor stronger than modelled, learned at
+  holds.
 * ``strategies``: Which control law a strategy name means, for the node and the no-ROS closed loop.
 * ``switched``: The switched-system baseline's per-mode state feedback plus integrator.
 """
 
-__all__ = ["fallback", "node", "pdc", "pid", "strategies", "switched"]
+__all__ = [
+    "fallback",
+    "monitor",
+    "node",
+    "pdc",
+    "pid",
+    "reference_ff",
+    "static_gain",
+    "strategies",
+    "switched",
+]
 
 from etv_core.cli_exit import lazy_main
 

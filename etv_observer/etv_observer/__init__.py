@@ -2,6 +2,7 @@
 
 Modules:
 
+* ``command_lag``: The armature current's lag behind the command, as the observer's model input.
 * ``node``: etv-observer: the NUIO as a ROS 2 node.
 * ``nuio``: The NUIO (28)-(29) as a discrete-time core: update(dt, y, u_prev) -> x_hat.
 * ``residual``: Sensor-fault detection from the observer's residual, debounced as an ECU does (pure
@@ -11,7 +12,14 @@ Modules:
 * ``switched_uio``: The switched-system baseline's per-mode UIO in discrete time.
 """
 
-__all__ = ["node", "nuio", "residual", "strategies", "switched_uio"]
+__all__ = [
+    "command_lag",
+    "node",
+    "nuio",
+    "residual",
+    "strategies",
+    "switched_uio",
+]
 
 from etv_core.cli_exit import lazy_main
 

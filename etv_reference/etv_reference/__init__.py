@@ -6,7 +6,10 @@ Modules:
 * ``profiles``: Reference signals y_d(t) for the plate angle: PWM, step, ramp, sine, CSV profile.
 """
 
-__all__ = ["node", "profiles"]
+__all__ = [
+    "node",
+    "profiles",
+]
 
 from etv_core.cli_exit import lazy_main
 

@@ -42,7 +42,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import inspect
 import json
 import sys
 import threading
@@ -63,14 +62,8 @@ from rclpy.time import Time
 from etv_bag.bag_writer import Rosbag2McapWriter, bag_dir_problem, qos_profile
 from etv_core import contract
 from etv_ros.clock_master import clock_ns
+from etv_ros.message_info import with_info
 from etv_ros.qos import clock_qos, topic_qos
-
-_WITH_INFO = inspect.Signature(
-    [
-        inspect.Parameter("msg", inspect.Parameter.POSITIONAL_OR_KEYWORD),
-        inspect.Parameter("info", inspect.Parameter.POSITIONAL_OR_KEYWORD),
-    ]
-)
 
 
 def _message_class(type_name: str):
@@ -365,16 +358,11 @@ class Recorder(Node):
                 taken.append(message)
 
     def _make_callback(self, topic: str, holder: list):
-        def on_message(*args) -> None:
-            if self._writer.closed:
-                return
-            first = args[0] if len(args) == 1 else args
-            self._record(topic, self._take(holder[0], [first]))
+        def on_message(msg, info: dict) -> None:
+            if not self._writer.closed:
+                self._record(topic, self._take(holder[0], [(msg, info)]))
 
-        # rclpy picks "with MessageInfo" from the signature; the executors then call
-        # cb(msg, info) (SingleThreadedExecutor) or cb((msg, info)) (EventsExecutor, 7.1.6).
-        on_message.__signature__ = _WITH_INFO  # type: ignore[attr-defined]
-        return on_message
+        return with_info(on_message)
 
     def poll(self) -> int:
         """Take and write everything waiting (polling mode); returns the messages taken."""

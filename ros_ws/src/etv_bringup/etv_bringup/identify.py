@@ -58,6 +58,19 @@ COEFFICIENT_TEXT = {
 PHYSICAL = ("J", "B", "Kt", "R", "L", "m1", "D", "Fs", "theta0")
 
 
+def coefficients(p: PhysicalParams) -> dict[str, float]:
+    """The :data:`COEFFICIENTS` of a physical set (what the angle alone can tell)."""
+    return {
+        "b": p.Kt / (p.R * p.J),
+        "a": (p.Kt * p.Kv / p.R + p.B) / p.J,
+        "k": p.m1 / p.J,
+        "lam": p.D / p.J,
+        "mu": p.Fs / p.J,
+        "theta0": p.theta0,
+        "tau": p.L / p.R,
+    }
+
+
 class IdentificationError(ValueError):
     """The record cannot determine the model (too short, no excitation, ...)."""
 

@@ -34,7 +34,7 @@ import yaml
 from etv_bag.live import DEFAULT_ADDRESS
 from etv_bringup.scenario import Scenario, describe_scenarios, load_scenario
 from etv_core import contract
-from etv_core.cli_exit import quiet_on_closed_pipe
+from etv_core.cli_exit import quiet_on_closed_pipe, stop_on_sigterm
 from etv_core.text import plain
 from etv_ros.env import prepare_ros_env
 
@@ -965,10 +965,6 @@ def run(
     )
 
 
-def _interrupt(signum, frame):
-    raise KeyboardInterrupt
-
-
 @quiet_on_closed_pipe
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
@@ -979,7 +975,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--seed must be >= 0")
     if not 0 <= opts.domain_id <= 232:
         parser.error("--domain-id must be in 0..232")
-    signal.signal(signal.SIGTERM, _interrupt)  # stop like Ctrl-C: close the bag
+    stop_on_sigterm()  # stop like Ctrl-C: close the bag
     reservation = None
     try:
         scenario = load_scenario(opts.scenario).with_overrides(opts.duration, opts.seed)

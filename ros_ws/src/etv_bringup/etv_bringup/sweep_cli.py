@@ -20,13 +20,12 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import signal
 import sys
 import textwrap
 import time
 from pathlib import Path
 
-from etv_core.cli_exit import quiet_on_closed_pipe
+from etv_core.cli_exit import quiet_on_closed_pipe, stop_on_sigterm
 
 
 def _case_list(library: dict) -> str:
@@ -74,10 +73,6 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _interrupt(signum, frame):
-    raise KeyboardInterrupt
-
-
 @quiet_on_closed_pipe
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
@@ -90,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--workers must be >= 1")
     if opts.workers is not None and opts.scheduler:
         parser.error("--workers is for the local cluster; an existing cluster has its own")
-    signal.signal(signal.SIGTERM, _interrupt)
+    stop_on_sigterm()
     from etv_bringup import sweep_engine as engine
     from etv_bringup.sweep_report import plots, summary, write_table
     from etv_bringup.sweep_spec import jobs, load_spec

@@ -2,12 +2,26 @@
 
 Modules:
 
+* ``cli_exit``: Shared by the command-line entry points: a reader that closes the pipe ends them
+  quietly, and Ctrl-C while they still import (rclpy, numpy: about a second) ends them without a
+  traceback.
 * ``contract``: The interface contract: every topic name, the QoS settings and the loop rate (no
   rclpy).
 * ``errors``: Domain errors of the suite (subclasses of ValueError, as python-control does).
 * ``gains_format``: The gains file: what the controller and observer nodes load (:class:Gains).
 * ``parameters``: Parameter sets of the throttle body, as frozen dataclasses, and their loader.
+* ``text``: Docstrings as terminal text: the reST markup of --help pages removed.
 * ``ts_model``: Takagi-Sugeno fuzzy model of the reduced throttle model (12), eqs. (13)-(19).
+* ``yaml_load``: YAML loading with numbers read as numbers however they are written.
 """
 
-__all__ = ["contract", "errors", "gains_format", "parameters", "ts_model"]
+__all__ = [
+    "cli_exit",
+    "contract",
+    "errors",
+    "gains_format",
+    "parameters",
+    "text",
+    "ts_model",
+    "yaml_load",
+]

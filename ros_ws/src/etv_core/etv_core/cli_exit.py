@@ -7,6 +7,7 @@ from __future__ import annotations
 import functools
 import importlib
 import os
+import signal
 import sys
 from collections.abc import Callable
 
@@ -52,3 +53,12 @@ def lazy_main(target: str) -> Callable[..., int]:
 
     main.__doc__ = f"Run ``{target}``, imported on the call."
     return main
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def stop_on_sigterm() -> None:
+    """SIGTERM stops the command as Ctrl-C does (its KeyboardInterrupt handling runs)."""
+    signal.signal(signal.SIGTERM, _interrupt)

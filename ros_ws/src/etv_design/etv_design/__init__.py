@@ -5,7 +5,8 @@ Modules:
 
 * ``cli``: etv-design: T-S model, PDC and NUIO synthesis by LMIs, and the gains file.
 * ``lmi``: LMI plumbing shared by every design: certificate checks, the SDP solve, formatting.
-* ``nuio_design``: NUIO synthesis, Theorems 3 and 4: E from (39), N_i, G_i, L_i, K_i from (31)-(32),
+* ``nuio_design``: NUIO synthesis, Theorems 3 and 4: E from (39), N_i, G_i, L_i, K_i from
+  (31)-(32),
 * ``paper_gains``: The paper's published gains K_TS,1..4, X1 (35) and X2 (36), evaluated on its own
   model.
 * ``pdc_design``: PDC state-feedback synthesis, Theorem 2: LMIs (26)-(27) with X > 0, M_i = K_i X.

@@ -30,7 +30,6 @@ Bad timing of the inputs is counted, never fatal:
 
 from __future__ import annotations
 
-import inspect
 from collections import deque
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -38,13 +37,10 @@ from dataclasses import dataclass
 from std_msgs.msg import Float64
 
 from etv_core import contract
+from etv_ros.message_info import with_info
 from etv_ros.qos import topic_qos
 from etv_ros.timing import TickTiming, timer_next_release
 from etv_ros.wire import float64_value
-
-_WITH_INFO = inspect.Signature(
-    [inspect.Parameter(name, inspect.Parameter.POSITIONAL_OR_KEYWORD) for name in ("msg", "info")]
-)
 
 MAX_CATCHUP_TICKS = 100
 """A ``/clock`` jump beyond this many ticks is skipped over (counted in ``clock_jumps``)."""
@@ -184,13 +180,11 @@ class TickLoop:
         if gate is None:
             return cb
 
-        def gated(*args) -> None:  # cb(data, info), or cb((data, info)) from the EventsExecutor
-            data, info = args if len(args) == 2 else args[0]
+        def gated(data: bytes, info: dict) -> None:
             if gate(info):
                 cb(data)
 
-        gated.__signature__ = _WITH_INFO  # type: ignore[attr-defined]  # rclpy: pass the info
-        return gated
+        return with_info(gated)
 
     def _on_timer(self) -> None:
         timing = self.timing
