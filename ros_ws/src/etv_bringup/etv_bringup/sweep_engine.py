@@ -29,6 +29,8 @@ from etv_bringup.sweep import run_job, skeleton
 from etv_bringup.sweep_spec import FORMAT, Job, Spec
 
 STORE = "results.jsonl"
+RETRIES = 3
+"""Submissions of a job whose future comes back neither finished nor failed (lost)."""
 CAMPAIGN = "campaign.json"
 
 
@@ -168,11 +170,15 @@ def execute(
     jobs: dict = {}
     token = uuid.uuid4().hex[:8]
 
-    def submit() -> bool:
-        job = next(todo, None)
+    tries: dict[int, int] = {}
+
+    def submit(job=None) -> bool:
+        job = job or next(todo, None)
         if job is None:
             return False
-        future = client.submit(run_job, job, key=f"etv-sweep-{token}-{job.index}")
+        tries[job.index] = tries.get(job.index, 0) + 1
+        key = f"etv-sweep-{token}-{job.index}-{tries[job.index]}"
+        future = client.submit(run_job, job, key=key)
         jobs[future.key] = (future, job)
         queue.add(future)
         return True
@@ -186,6 +192,10 @@ def execute(
             _, job = jobs.pop(future.key)
             if future.status == "finished":
                 records = future.result()
+            elif future.status not in ("error", "cancelled") and tries[job.index] < RETRIES:
+                future.release()  # lost with its worker and not rerun by the cluster: again
+                submit(job)
+                continue
             else:  # the job killed its workers (or the cluster lost it): recorded as an error
                 try:
                     exc = future.exception()
