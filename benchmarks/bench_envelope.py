@@ -7,11 +7,14 @@ strategy (ts-pdc, switched-uio, pid), with the paper scenario's d(t) and sensor 
 then the T-S loop on plants whose parameters are off design (single parameters +-30 %,
 the four +-20 % combinations). Prints every figure against its goal and writes the
 summary table to docs/ENVELOPE.md. The pure cores equal `etv-run --mode lockstep` bit
-for bit (tests/test_run.py); `--lockstep N` also runs the first N cases through it.
+for bit (tests/test_run.py); `--lockstep N` also runs the first N selected cases (T-S
+loop) through `etv-run --mode lockstep` with their profile as `--reference` CSV, checks
+every recorded contract topic against the cores bit for bit and prints both figures.
 
     python benchmarks/bench_envelope.py                 # everything, ~5 min on one core
     python benchmarks/bench_envelope.py --quick         # ts-pdc, nominal only
     python benchmarks/bench_envelope.py --cases sine --controllers pid
+    python benchmarks/bench_envelope.py --quick --cases limp-home --lockstep 2
 
 Goals (T-S PDC + NUIO, nominal dv-e5): edges >= 0.3 rad settle within 1.15 x the
 bang-bang floor, smaller ones within floor + 20 ms; overshoot within the settling
@@ -27,8 +30,11 @@ import argparse
 import dataclasses
 import math
 import sys
+import tempfile
 import time
 from pathlib import Path
+
+import numpy as np
 
 from etv_bringup import envelope
 from etv_bringup.metrics import RECOVERY_BAND, SETTLING_BAND_MIN
@@ -241,6 +247,54 @@ def run_off_design(cases, gains, nominal: dict) -> tuple[list[str], int]:
     return lines, failed
 
 
+def lockstep_check(case, gains, cores: dict, folder: Path) -> bool:
+    """Run ``case`` (T-S loop) through ``etv-run --mode lockstep --reference CSV``, print
+    its figures beside the cores' (``cores``), and say whether every recorded contract
+    topic equals the cores bit for bit."""
+    from etv_bag.bag_reader import read_bag
+    from etv_bringup.run import run
+    from etv_bringup.simulate import simulate
+    from etv_ros.domains import reserve_domain
+
+    csv = folder / "profile.csv"
+    csv.write_text(
+        "".join(
+            f"{float(t)!r},{float(a)!r}\n" for t, a in zip(case.profile.times, case.profile.angles)
+        )
+    )
+    sc = envelope.scenario(case, "ts-pdc").with_reference_file(csv)
+    domain = reserve_domain()
+    try:
+        t0 = time.perf_counter()
+        result = run(sc, out=folder / "bag", domain_id=domain.domain_id, progress=False)
+        wall = time.perf_counter() - t0
+    finally:
+        domain.release()
+    bag = read_bag(result.bag)
+    sig = simulate(sc, gains)
+    equal = all(
+        np.array_equal(bag.topics[topic].values, values)
+        for topic, values in sig.items()
+        if topic != "t" and topic in bag.topics
+    )
+    recorded = {topic: bag.topics[topic].values for topic in sig if topic in bag.topics}
+    fig = envelope.figures(case, "ts-pdc", sc, {**sig, **recorded}, sc.physical())
+    print(
+        f"  lockstep {case.name}: {len(recorded)} topics, bit for bit the cores: {equal}; "
+        f"{case.duration:.2f} s simulated in {wall:.1f} s wall; worst edge "
+        f"{_worst(fig)} ms (cores {_worst(cores)} ms), tracking RMS "
+        f"{fig['tracking_rms'] * 1e3:.2f} mrad (cores {cores['tracking_rms'] * 1e3:.2f})"
+    )
+    return equal
+
+
+def _worst(r: dict) -> str:
+    times = [e["settling_time"] for e in r["edges"]]
+    if not times:
+        return "-"
+    return "unsettled" if None in times else f"{max(times) * 1e3:.1f}"
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -250,6 +304,13 @@ def main() -> int:
     ap.add_argument("--cases", nargs="+", metavar="TEXT", help="only cases whose name has TEXT")
     ap.add_argument("--seed", type=int, default=0, help="staircase and pedal seed (default 0)")
     ap.add_argument("--no-off-design", action="store_true")
+    ap.add_argument(
+        "--lockstep",
+        type=int,
+        default=0,
+        metavar="N",
+        help="also run the first N selected cases through etv-run --mode lockstep",
+    )
     ap.add_argument(
         "--out", type=Path, default=ROOT / "docs" / "ENVELOPE.md", help="markdown summary"
     )
@@ -306,7 +367,17 @@ def main() -> int:
             "",
             *off,
         ]
+    same = True
+    if opts.lockstep > 0:
+        print(f"== {min(opts.lockstep, len(cases))} cases through etv-run --mode lockstep")
+        for case in cases[: opts.lockstep]:
+            with tempfile.TemporaryDirectory() as folder:
+                core = nominal.get(case.name) or envelope.run_case(case, "ts-pdc", gains)
+                same = lockstep_check(case, gains, core, Path(folder)) and same
     print(f"({time.perf_counter() - t0:.0f} s)")
+    if not same:
+        print("bench_envelope: a lockstep run differs from the pure cores", file=sys.stderr)
+        return 1
     if opts.out and not opts.cases and not opts.controllers and not opts.quick:
         opts.out.write_text("\n".join(lines) + "\n")
         print(f"wrote {opts.out}")

@@ -91,6 +91,17 @@ def test_anti_windup_keeps_the_integrator_bounded_while_saturated():
     assert u < 12.0
 
 
+@pytest.mark.parametrize("angle", [0.02, 0.8, 1.3])
+def test_a_loop_started_at_rest_away_from_limp_home_starts_at_its_hold_voltage(angle):
+    d = design_pid("dv-e5")
+    ctl = PIDController(d, ControllerConfig(strategy="pid"))
+    hold = d.feedforward(angle)  # the spring and preload at the plate, no error
+    assert ctl.update(0.0, angle, angle) == pytest.approx(hold, abs=1e-9)
+    assert ctl.update(1e-3, angle, angle) == pytest.approx(hold, abs=1e-9)
+    ctl.reset()  # after a reset (a fallback), again from the plate where it is
+    assert ctl.update(0.0, angle, angle) == pytest.approx(hold, abs=1e-9)
+
+
 def test_core_semantics():
     ctl = PIDController(design_pid("dv-e5"))
     with pytest.raises(ValueError):

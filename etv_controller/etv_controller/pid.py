@@ -13,6 +13,12 @@ class PIDController:
     Forward-Euler integrator, backward-difference filtered derivative. ``config``
     (a :class:`etv_controller.pdc.ControllerConfig`) gives ``v_supply``; its T-S
     integrator settings do not apply. ``dt == 0`` (the first tick) only records ``y``.
+
+    Bumpless start: the first sample (and the first after :meth:`reset`) sets the
+    integrator to what it holds at rest at the measured angle, ``kp (1 - w) (y - theta0)``
+    (the setpoint weight ``w`` leaves that share of the spring's hold to it), so a loop
+    started at a plate away from limp-home continues from it instead of commanding
+    ``kp (w - 1) (y - theta0)`` (-12 V at 1.3 rad) on its first tick.
     """
 
     def __init__(self, design: PIDDesign, config=None):
@@ -44,7 +50,9 @@ class PIDController:
             self.rejected += 1
             return self.u
         d = self.design
-        if self._y_prev is not None and dt > 0.0:
+        if self._y_prev is None:
+            self.integral = d.kp * (1.0 - d.setpoint_weight) * (y - d.theta0)
+        elif dt > 0.0:
             a = d.tf / (d.tf + dt)
             self.derivative = a * self.derivative + d.kd * (1.0 - a) * (y - self._y_prev) / dt
         self._y_prev = y
