@@ -30,8 +30,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from etv_core import yaml_load
 from etv_core.errors import ParameterError
 from etv_core.parameters import PhysicalParams, as_parameter_set
@@ -183,24 +181,8 @@ def describe_scenarios() -> str:
 
 def load_scenario(name_or_path: str) -> Scenario:
     """Load a shipped scenario by name or a scenario file by path."""
-    path = Path(name_or_path)
-    if not path.suffix:
-        path = SCENARIO_DIR / f"{name_or_path}.yaml"
-        if not path.exists():
-            raise ParameterError(
-                f"unknown scenario {name_or_path!r}; known: {', '.join(available_scenarios())}"
-            )
-    try:
-        doc = yaml_load.load(path.read_text())
-    except OSError as exc:
-        raise ParameterError(f"{path}: cannot read ({exc.strerror})") from exc
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise ParameterError(
-            f"{path}: invalid YAML{where} (truncated file?): "
-            f"{getattr(exc, 'problem', None) or str(exc).splitlines()[0]}"
-        ) from None
+    path = yaml_load.shipped(name_or_path, SCENARIO_DIR, "scenario", available_scenarios)
+    doc = yaml_load.load_file(path)
     if not isinstance(doc, dict):
         raise ParameterError(f"{path}: a scenario is a mapping of keys, got {type(doc).__name__}")
     unknown = sorted(set(doc) - _TOP_KEYS)

@@ -46,11 +46,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from etv_bringup import envelope
 from etv_bringup.run import CONTROLLERS
 from etv_bringup.scenario import Scenario
+from etv_core import yaml_load
 from etv_core.errors import ParameterError
 from etv_core.parameters import PhysicalParams
 from etv_plant.plant import Disturbances, Sensor
@@ -321,20 +321,8 @@ def available_specs() -> list[str]:
 
 def load_spec(name_or_path: str | Path) -> Spec:
     """Load a shipped spec by name (``etv_bringup/sweeps/``) or a spec file by path."""
-    path = Path(name_or_path)
-    if not path.suffix and not path.exists():
-        path = SPEC_DIR / f"{name_or_path}.yaml"
-        if not path.exists():
-            known = ", ".join(available_specs())
-            raise ParameterError(f"unknown spec {str(name_or_path)!r}; shipped: {known}")
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise ParameterError(f"{path}: cannot read ({exc.strerror})") from None
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise ParameterError(f"{path}: invalid YAML{where}") from None
+    path = yaml_load.shipped(name_or_path, SPEC_DIR, "spec", available_specs)
+    doc = yaml_load.load_file(path)
     return parse_spec(doc, str(path))
 
 

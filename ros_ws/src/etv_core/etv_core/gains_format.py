@@ -203,14 +203,7 @@ def load_gains(path) -> Gains:
     """Read a gains file written by :func:`save_gains`; ``ParameterError`` names what is wrong."""
     path = Path(path)
     source = str(path)
-    try:
-        doc = yaml_load.load(path.read_text())
-    except OSError as exc:
-        raise ParameterError(f"{source}: cannot read ({exc.strerror})") from None
-    except yaml.YAMLError as exc:
-        raise ParameterError(
-            f"{source}: invalid YAML (truncated file?): {str(exc).splitlines()[0]}"
-        ) from None
+    doc = yaml_load.load_file(path)
     if not isinstance(doc, dict):
         raise ParameterError(f"{source}: not a ROS params file (expected a mapping)")
     params = next(

@@ -19,8 +19,6 @@ import math
 from dataclasses import MISSING, asdict, dataclass, fields
 from pathlib import Path
 
-import yaml
-
 from etv_core import yaml_load
 from etv_core.errors import ParameterError
 
@@ -172,26 +170,8 @@ def _params_mapping(doc, source: str) -> dict:
 
 def load_parameter_set(name_or_path: str) -> PhysicalParams | ReducedParams:
     """Load a shipped set by name (``dv-e5``, ``paper-table1``) or a params file by path."""
-    path = Path(name_or_path)
-    if not path.suffix:
-        path = PARAMS_DIR / f"{name_or_path}.yaml"
-        if not path.exists():
-            raise ParameterError(
-                f"unknown parameter set {name_or_path!r}; known: {', '.join(available_sets())}"
-            )
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise ParameterError(f"{path}: cannot read ({exc.strerror})") from exc
-    try:
-        doc = yaml_load.load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise ParameterError(
-            f"{path}: invalid YAML{where} (truncated file?): "
-            f"{getattr(exc, 'problem', None) or str(exc).splitlines()[0]}"
-        ) from None
+    path = yaml_load.shipped(name_or_path, PARAMS_DIR, "parameter set", available_sets)
+    doc = yaml_load.load_file(path)
     return params_from_mapping(_params_mapping(doc, str(path)), str(path))
 
 

@@ -52,12 +52,7 @@ def check_params_file(path: str) -> str | None:
     try:
         doc = yaml_load.load(text)
     except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        return (
-            f"params file {path}: invalid YAML{where} (truncated file?): "
-            f"{getattr(exc, 'problem', None) or str(exc).splitlines()[0]}"
-        )
+        return f"params file {path}: {yaml_load.describe(exc)}"
     if not isinstance(doc, dict) or not doc:
         return f"params file {path}: expected a mapping of node names to 'ros__parameters' sections"
     for node, section in doc.items():
