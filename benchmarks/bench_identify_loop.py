@@ -39,7 +39,8 @@ from etv_bringup.identify_cli import params_text
 from etv_bringup.identify_sim import excitation_run, record_of
 from etv_core.errors import DesignError
 from etv_core.parameters import PhysicalParams, as_dict
-from etv_design.synthesis import loop_gains
+from etv_core.time_scale import time_scale
+from etv_design.synthesis import loop_design, loop_gains
 
 CASES = (
     "step 0.1 mid",
@@ -56,7 +57,8 @@ BIG_EDGE = 0.1  # [rad] edges this large count for the ratio and the overshoot
 FIGURES = ("ratio", "overshoot_pct", "sse_mrad", "track_mrad", "recovery_ms")
 RESOLUTION = {"overshoot_pct": 0.2, "sse_mrad": 0.4}
 GOAL = 0.10
-ALPHAS = (150.0, 100.0, 70.0, 50.0)
+ALPHAS = (1.0, 2 / 3, 0.47, 1 / 3)
+"""The decay rates tried, as fractions of the loop design's (150 1/s at dv-e5's time scale)."""
 PHYSICAL = ("J", "B", "Kt", "Kv", "R", "L", "m1", "D", "Fs", "theta0")
 
 
@@ -91,14 +93,16 @@ def params_text_of(body: PhysicalParams) -> str:
 
 
 def design_for(path: Path):
-    """The loop design on ``path``, adapted as a user of etv-design would: where the NUIO's
-    structurally fixed eigenvalue (the invariant zero of (A, D, C)) is slower than the
-    loop's beta = 40, ``--beta auto``; where a weak motor cannot hold the decay rate
-    alpha = 150 within the supply (the peak-voltage bound), the next of 100, 70, 50."""
+    """The loop design on ``path`` (etv-design's defaults: :func:`loop_design`, at the body's
+    time scale), adapted as a user of etv-design would: where the NUIO's structurally fixed
+    eigenvalue (the invariant zero of (A, D, C)) is slower than the loop's beta,
+    ``--beta auto``; where a weak motor cannot hold the decay rate alpha within the supply
+    (the peak-voltage bound), the next of :data:`ALPHAS` x alpha."""
     options: dict = {}
     notes = []
-    for alpha in ALPHAS:
-        options["alpha"] = alpha
+    base = loop_design(str(path))["alpha"]
+    for fraction in ALPHAS:
+        alpha = options["alpha"] = fraction * base
         for _ in range(2):
             try:
                 return loop_gains(str(path), **options), ", ".join(notes) or "loop design"
@@ -108,9 +112,9 @@ def design_for(path: Path):
                     options["beta"] = None
                     notes.append("beta auto (" + text.split(" fixed")[0] + ")")
                     continue
-                if "peak-voltage bound" not in text or alpha == ALPHAS[-1]:
+                if "peak-voltage bound" not in text or fraction == ALPHAS[-1]:
                     raise
-                notes.append(f"alpha {alpha:g} over the supply")
+                notes.append(f"alpha {alpha:.4g} over the supply")
                 break
     raise AssertionError("unreachable")
 
@@ -188,7 +192,8 @@ def main() -> int:
             vs_nominal.append((seed, change(figs, reference)))
             vs_true.append((seed, change(figs, exact)))
             print(
-                f"seed {seed}: identified: {how}; true set: {true_how} "
+                f"seed {seed}: time scale {time_scale(body):.3f}; identified: {how}; "
+                f"true set: {true_how} "
                 f"({time.perf_counter() - t0:.0f} s)",
                 flush=True,
             )

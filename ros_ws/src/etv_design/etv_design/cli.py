@@ -12,7 +12,7 @@ from etv_core.errors import DesignError, ParameterError
 from etv_core.gains_format import save_gains
 from etv_core.ts_model import DEFAULT_D, DEFAULT_REGION, MEMBERSHIPS, VARIANTS, Membership
 from etv_design.lmi import DEFAULT_MARGIN
-from etv_design.synthesis import DEFAULT_OBSERVER_RADIUS, LOOP_DESIGN, design
+from etv_design.synthesis import DEFAULT_OBSERVER_RADIUS, LOOP_DESIGN, design, loop_design
 
 EXIT_DESIGN_FAILED = 1
 EXIT_BAD_ARGS = 2
@@ -101,17 +101,20 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument(
         "--alpha",
         type=_nonneg,
-        default=LOOP_DESIGN["alpha"],
-        help="controller decay rate [1/s] (default: %(default)s)",
+        default=None,
+        help="controller decay rate [1/s] (default: the loop design's "
+        f"{LOOP_DESIGN['alpha']:g} times the body's time scale, 1 for dv-e5; "
+        "docs/DESIGN_LMI.md)",
     )
     ap.add_argument(
         "--region",
         type=_pair,
-        default=LOOP_DESIGN["region"],
+        default=None,
         metavar="X1,X2",
         help="state box |x1 - x_ref| <= X1 rad, |x2| <= X2 rad/s inside the "
         "invariant ellipsoid (default: the loop's local box "
-        f"{LOOP_DESIGN['region'][0]:g},{LOOP_DESIGN['region'][1]:g}; the whole "
+        f"{LOOP_DESIGN['region'][0]:g},{LOOP_DESIGN['region'][1]:g}, X2 times the "
+        "time scale; the whole "
         f"pi/2 step is {DEFAULT_REGION[0]:.4f},{DEFAULT_REGION[1]:g})",
     )
     ap.add_argument(
@@ -132,10 +135,10 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument(
         "--beta",
         type=_positive(("auto",)),
-        default=LOOP_DESIGN["beta"],
+        default=None,
         metavar="B",
         help="observer decay rate [1/s], or 'auto': 0.9 x the slowest fixed "
-        "eigenvalue (default: %(default)s)",
+        f"eigenvalue (default: {LOOP_DESIGN['beta']:g} times the time scale)",
     )
     ap.add_argument(
         "--obs-radius",
@@ -202,12 +205,13 @@ def main(argv: list[str] | None = None) -> int:
 
             print(report(evaluate_paper_numbers()))
             return 0
+        loop = loop_design(args.params)
         d = design(
             args.params,
             variant=args.model,
-            alpha=args.alpha,
-            beta=None if args.beta == "auto" else args.beta,
-            region=args.region,
+            alpha=loop["alpha"] if args.alpha is None else args.alpha,
+            beta={None: loop["beta"], "auto": None}.get(args.beta, args.beta),
+            region=loop["region"] if args.region is None else args.region,
             u_max=args.u_max,
             radius=args.radius,
             obs_radius=args.obs_radius,

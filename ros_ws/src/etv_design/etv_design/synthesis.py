@@ -2,7 +2,8 @@
 
 :func:`design` runs the whole synthesis in well under a second, so a node can
 call it when no gains file is given; :func:`loop_gains` is the design the node
-suite runs (:data:`LOOP_DESIGN`). The file format is :mod:`etv_core.gains_format`.
+suite runs (:func:`loop_design`: :data:`LOOP_DESIGN` at the body's time scale). The file
+format is :mod:`etv_core.gains_format`.
 """
 
 from __future__ import annotations
@@ -13,8 +14,10 @@ from pathlib import Path
 import numpy as np
 
 from etv_core import contract
+from etv_core.errors import ParameterError
 from etv_core.gains_format import Gains
 from etv_core.parameters import PhysicalParams, ReducedParams, as_parameter_set
+from etv_core.time_scale import time_scale
 from etv_core.ts_model import DEFAULT_D, DEFAULT_REGION, Membership, TSModel, build_ts_model
 from etv_design.lmi import DEFAULT_MARGIN, fmt_eigs, fmt_matrix
 from etv_design.nuio_design import NUIODesign, design_nuio
@@ -199,15 +202,36 @@ def design(
     return Design(params_name=params_name or "custom", model=model, pdc=pdc, nuio=nuio)
 
 
-LOOP_DESIGN = {"variant": "offset", "alpha": 150.0, "region": (0.01, 1.0), "beta": 40.0}
-"""The design the node suite runs by default. The global design (``design()``'s
+LOOP_REGION = (0.01, 1.0)
+LOOP_DESIGN: dict = {"variant": "offset", "alpha": 150.0, "region": LOOP_REGION, "beta": 40.0}
+"""The design the node suite runs on dv-e5. The global design (``design()``'s
 defaults, alpha = 10 over a full pi/2 step without saturation) is certified but
 slow; the loop instead certifies a fast local design (decay 150 1/s on
 ``|x1 - x_ref| <= 0.01 rad, |x2| <= 1 rad/s``) and lets the 12 V supply saturate
 outside it, which is what makes near-minimum-time moves possible
-(``docs/CONTROL.md``)."""
+(``docs/CONTROL.md``). Other bodies get it at their own time scale: :func:`loop_design`."""
+
+SCALED = ("alpha", "beta")
+"""The rates of :data:`LOOP_DESIGN` that :func:`loop_design` multiplies by the time scale
+(and the box's velocity bound; the angle bound and the variant stay)."""
+
+
+def loop_design(params: PhysicalParams | ReducedParams | str = "dv-e5") -> dict:
+    """:data:`LOOP_DESIGN` at the body's time scale ``c`` (``etv_core.time_scale``):
+    ``alpha``, ``beta`` and the box's velocity bound times ``c``. For a body that is dv-e5
+    with time compressed by ``c`` the PDC design is then exactly dv-e5's in scaled time
+    (``K = K_nom diag(1, 1/c)``, the same peak voltage); dv-e5 itself gets ``c = 1``. A
+    body without a time scale (``b <= 0`` or ``av >= 0``: paper-table1) gets the numbers
+    as they are."""
+    try:
+        c = time_scale(as_parameter_set(params))
+    except ParameterError:
+        return dict(LOOP_DESIGN)
+    out = {k: (v * c if k in SCALED else v) for k, v in LOOP_DESIGN.items()}
+    out["region"] = (LOOP_REGION[0], LOOP_REGION[1] * c)
+    return out
 
 
 def loop_gains(params: str = "dv-e5", **overrides) -> Gains:
-    """Gains of :data:`LOOP_DESIGN` (``overrides`` replace its entries) for ``params``."""
-    return design(params, **{**LOOP_DESIGN, **overrides}).gains
+    """Gains of :func:`loop_design` (``overrides`` replace its entries) for ``params``."""
+    return design(params, **{**loop_design(params), **overrides}).gains

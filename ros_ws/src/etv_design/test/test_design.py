@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import re
 
@@ -330,3 +331,22 @@ def test_cli_json_failure_and_help(capsys):
     assert json.loads(capsys.readouterr().out)["ok"] is False
     assert main(["--help"]) == 0
     assert "ROS 2 params file" in capsys.readouterr().out
+
+
+def test_loop_design_is_dv_e5s_at_the_body_time_scale():
+    from etv_core.parameters import PhysicalParams
+    from etv_design.synthesis import LOOP_DESIGN, loop_design
+
+    assert loop_design("dv-e5") == LOOP_DESIGN
+    assert loop_design("paper-table1") == LOOP_DESIGN  # b < 0: no time scale
+    p, c = PhysicalParams(), 1.4  # dv-e5 with time compressed by c
+    body = dataclasses.replace(p, J=p.J / c**2, B=p.B / c, Kv=p.Kv / c, L=p.L / c)
+    scaled = loop_design(body)
+    assert scaled["alpha"] == pytest.approx(c * LOOP_DESIGN["alpha"], rel=1e-12)
+    assert scaled["beta"] == pytest.approx(c * LOOP_DESIGN["beta"], rel=1e-12)
+    assert scaled["region"] == pytest.approx((0.01, c * 1.0), rel=1e-12)
+    nominal, fast = design(p, **LOOP_DESIGN).pdc, design(body, **scaled).pdc
+    assert fast.certificate.passed and fast.decay_rate >= scaled["alpha"] * (1 - 1e-6)
+    # in scaled time the same design: K = K_nom diag(1, 1/c), the same peak voltage
+    np.testing.assert_allclose(fast.K[:, 0, :] * [1.0, c], nominal.K[:, 0, :], rtol=1e-4)
+    assert fast.peak_voltage == pytest.approx(nominal.peak_voltage, rel=1e-4)
