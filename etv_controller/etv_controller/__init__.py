@@ -2,6 +2,8 @@
 
 Modules:
 
+* ``braking``: The tracking law's braking point outside the certified box: no later than the
+  body's own.
 * ``fallback``: The controller's safety layer: input plausibility and the fallback to a safe
   command.
 * ``monitor``: Level-2 function monitoring, as the E-Gas concept has it (pure core, no ROS).
@@ -17,6 +19,7 @@ Modules:
 """
 
 __all__ = [
+    "braking",
     "fallback",
     "monitor",
     "node",

@@ -20,6 +20,9 @@ Strategies:
   Feedback, feed-forward and friction compensation are scaled down by a ratio learned at
   holds when the body needs less voltage than the model (a stronger motor:
   :mod:`etv_controller.static_gain`).
+  Towards a reference at rest, outside the certified box, the feedback's angle error is cut
+  to where the body's own braking curve lies when that is the earlier point to brake
+  (:mod:`etv_controller.braking`).
   See ``docs/CONTROL.md`` for the derivation from (12), (20) and (21).
 * ``paper``: the paper's law (20), ``u = -sum h_i (K_i x_hat + y_d)``, kept so
   users can see that it does not make the angle follow ``y_d``.
@@ -33,10 +36,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from etv_controller.braking import BrakingCurve
 from etv_controller.reference_ff import ReferenceDerivatives
 from etv_controller.static_gain import StaticGain
 from etv_core.errors import ParameterError
 from etv_design.pid_design import DEFAULT_OMEGA
+from etv_design.synthesis import LOOP_DESIGN
 
 PDC_STRATEGIES = ("tracking", "paper")
 REST_WINDOW = 5
@@ -150,6 +155,7 @@ class PDCController:
         self._f2 = tuple(float(f) for f in np.asarray(gains.offsets, dtype=float)[:, 1])  # (r,)
         vs = config.v_supply
         self._ref = ReferenceDerivatives(abs(self._b) * vs, abs(self._b * vs / self._av))
+        self._braking = BrakingCurve(gains, vs, LOOP_DESIGN["region"][0])
         self._angles: deque = deque(maxlen=REST_WINDOW + 1)
         self._since_edge = EDGE_HOLDOFF
         self.z = 0.0
@@ -212,7 +218,8 @@ class PDCController:
         resting = self._at_rest(x1, dt)
         if resting and v == 0.0:  # the angle's own rate: the NUIO's drifts at rest off design
             x2 = (self._angles[-1] - self._angles[0]) / (REST_WINDOW * dt)
-        u_fb = -self._gain_times(x1, x2, x1 - y_d, x2 - v)
+        e1 = y_d - x1 if v != 0.0 else self._braking.error(y_d - x1, x2, y_d, dt)
+        u_fb = -self._gain_times(x1, x2, -e1, x2 - v)
         f2 = 0.0  # preload where the plate is, friction along r'
         for w, f in zip(self._membership.weights2(x1 - self._x10, v), self._f2):
             if w:

@@ -11,6 +11,8 @@ Modules:
 * ``gains_format``: The gains file: what the controller and observer nodes load (:class:Gains).
 * ``parameters``: Parameter sets of the throttle body, as frozen dataclasses, and their loader.
 * ``text``: Docstrings as terminal text: the reST markup of --help pages removed.
+* ``time_scale``: A body's time scale against dv-e5's: how much faster it completes a reference
+  move.
 * ``ts_model``: Takagi-Sugeno fuzzy model of the reduced throttle model (12), eqs. (13)-(19).
 * ``yaml_load``: YAML loading with numbers read as numbers however they are written.
 """
@@ -22,6 +24,7 @@ __all__ = [
     "gains_format",
     "parameters",
     "text",
+    "time_scale",
     "ts_model",
     "yaml_load",
 ]
