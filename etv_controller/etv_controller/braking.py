@@ -16,7 +16,10 @@ decision (one tick, then the current's ``L / R``),
 v_c)``, ``v_c`` the speed from which the body arrives at the box's edge with the linear
 law's own speed there, ``(K1/K2) box``. The law then brakes no later than the body's
 time-optimal curve, and as before wherever the line is the earlier of the two (the nominal
-dv-e5 moves up to 0.6 rad). Continuous in ``e``; equal to ``e`` inside the box.
+dv-e5 moves up to 0.6 rad). Continuous in ``e``; equal to ``e`` inside the box. Only moves
+to a new set point are shaped (from its edge until the plate first reaches the box): a
+perturbation at a hold (a knock, an unknown torque the observer reads into its velocity
+estimate, up to 28 rad/s off) is left to the line, as before.
 """
 
 from __future__ import annotations
@@ -27,7 +30,8 @@ from etv_core.parameters import PhysicalParams, as_parameter_set
 
 
 class BrakingCurve:
-    """``error(e, x2, y_d, dt)``: the error the linear feedback sees (``e = y_d - x1``)."""
+    """``error(e, x2, y_d, dt)``: the error the linear feedback sees (``e = y_d - x1``);
+    armed by :meth:`edge` (a new set point), disarmed once the plate is inside the box."""
 
     def __init__(self, gains, v_supply: float, box: float):
         k = gains.K[:, 0, :].mean(axis=0)
@@ -38,6 +42,11 @@ class BrakingCurve:
         self.box = float(box)
         p = as_parameter_set(gains.params)
         self.tau = p.L / p.R if isinstance(p, PhysicalParams) else 0.0  # the current's lag
+        self.armed = False
+
+    def edge(self) -> None:
+        """A reference edge: the move to the new set point is shaped until it reaches the box."""
+        self.armed = True
 
     def spring(self, x: float) -> float:
         """Spring and preload acceleration at ``x`` [rad/s^2]."""
@@ -62,7 +71,9 @@ class BrakingCurve:
 
     def error(self, e: float, x2: float, y_d: float, dt: float) -> float:
         far = abs(e) - self.box
-        if far <= 0.0 or e * x2 <= 0.0 or self.k <= 0.0 or self.ratio <= 0.0:
+        if far <= 0.0:
+            self.armed = False
+        if not self.armed or far <= 0.0 or e * x2 <= 0.0 or self.k <= 0.0 or self.ratio <= 0.0:
             return e
         s = math.copysign(1.0, e)
         brake = self.drive + self.plate.mu - s * self.spring(y_d)

@@ -179,6 +179,7 @@ class PDCController:
         self._gain.g = 1.0
         self._hold = None
         self._ref.reset()
+        self._braking.armed = False
         self._angles.clear()
 
     def _at_rest(self, x1: float, dt: float) -> bool:
@@ -212,6 +213,7 @@ class PDCController:
                 self._gain.learn(self._hold[0], self.z)
             self.z = 0.0
             self._since_edge = 0
+            self._braking.edge()
         self._since_edge += 1
         if not self.config.reference_feedforward:
             v, a = 0.0, 0.0

@@ -12,9 +12,11 @@ from etv_design.synthesis import loop_gains
 BOX, DT = 0.01, 1e-3
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def curve():
-    return BrakingCurve(loop_gains("dv-e5"), 12.0, BOX)
+    c = BrakingCurve(loop_gains("dv-e5"), 12.0, BOX)
+    c.edge()
+    return c
 
 
 def test_stop_speed_inverts_the_stopping_distance(curve):
@@ -46,6 +48,7 @@ def test_on_the_curve_the_feedback_switches_exactly(curve, sign, v):
 
 def test_unchanged_inside_the_box_moving_away_and_never_later(curve):
     assert curve.error(0.009, 30.0, 0.8, DT) == 0.009
+    curve.edge()
     assert curve.error(0.3, -5.0, 0.8, DT) == 0.3  # moving away from the reference
     assert curve.error(-0.3, 5.0, 0.8, DT) == -0.3
     for e in (0.02, 0.1, 0.3, 1.0):
@@ -64,3 +67,12 @@ def test_braking_starts_a_tick_and_the_current_lag_late(curve):
     assert curve.distance(20.0, brake, late) - curve.distance(20.0, brake) == pytest.approx(
         20.0 * late
     )
+
+
+def test_only_moves_to_a_new_set_point_are_shaped(curve):
+    """Armed by an edge, disarmed in the box: a knock at a hold meets the line."""
+    assert curve.error(0.3, 30.0, 0.8, DT) < 0.3
+    assert curve.error(0.005, 1.0, 0.8, DT) == 0.005  # reached the box
+    assert curve.error(0.3, 30.0, 0.8, DT) == 0.3  # knocked away: not shaped
+    curve.edge()
+    assert curve.error(0.3, 30.0, 0.8, DT) < 0.3
