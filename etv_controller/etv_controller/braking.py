@@ -5,28 +5,29 @@ feedback ``K1 e - K2 x2`` then brakes on the line ``e = (K2 / K1) x2``, whatever
 needs. Below some speed that is early (slow, but safe); above it, late: a body with less
 damping than dv-e5 (back-EMF and viscous ``av``) overshot its large moves (seed 1 of
 ``benchmarks/bench_identify_loop.py``: 3.9 % on 0.6 rad). The body's reduced model says how
-far it needs to stop from ``v`` at full reverse voltage, braking ``late`` s after the
-decision (one tick, then the current's ``L / R``),
+far it needs to stop from ``v`` at full reverse voltage, braking one tick ``dt`` after the
+decision,
 
-    d(v) = v / k - (a / k^2) ln(1 + k v / a) + v late,   k = -av,  a = |b| v_supply + mu -+ spring
+    d(v) = v / k - (a / k^2) ln(1 + k v / a) + v dt,   k = -av,  a = |b| v_supply + mu -+ spring
 
 (damping and friction help, the spring and preload at the target help or oppose).
 :class:`BrakingCurve` gives the error the linear feedback is to act on: ``e`` within
 ``box`` of the reference or when the plate moves away from it; beyond, ``min(|e|, (K2/K1)
 v_c)``, ``v_c`` the speed from which the body arrives at the box's edge with the linear
 law's own speed there, ``(K1/K2) box``. The law then brakes no later than the body's
-time-optimal curve, and as before wherever the line is the earlier of the two (the nominal
-dv-e5 moves up to 0.6 rad). Continuous in ``e``; equal to ``e`` inside the box. Only moves
-to a new set point are shaped (from its edge until the plate first reaches the box): a
-perturbation at a hold (a knock, an unknown torque the observer reads into its velocity
-estimate, up to 28 rad/s off) is left to the line, as before.
+time-optimal curve, and as before wherever the line is the earlier of the two. Continuous
+in ``e``; equal to ``e`` inside the box. Only moves to a new set point are shaped (from its
+edge until the plate first reaches the box): a perturbation at a hold (a knock, an unknown
+torque the observer reads into its velocity estimate, up to 28 rad/s off) meets the line.
+Every nominal dv-e5 figure of the envelope and the paper scenario is unchanged. Allowing
+for the current's ``L / R`` too (one tick plus 1 ms on dv-e5) braked seed 1 earlier still
+but changed dv-e5's fastest approaches and, through where the plate then rests in its
+stiction band, the paper scenario's knock recovery (70 -> 72 ms): not kept.
 """
 
 from __future__ import annotations
 
 import math
-
-from etv_core.parameters import PhysicalParams, as_parameter_set
 
 
 class BrakingCurve:
@@ -40,8 +41,6 @@ class BrakingCurve:
         self.drive = abs(float(gains.B[0, 1, 0])) * v_supply
         self.plate = gains.reduced_params()
         self.box = float(box)
-        p = as_parameter_set(gains.params)
-        self.tau = p.L / p.R if isinstance(p, PhysicalParams) else 0.0  # the current's lag
         self.armed = False
 
     def edge(self) -> None:
@@ -80,6 +79,5 @@ class BrakingCurve:
         if brake <= 0.0:
             return e
         v_in = self.box / self.ratio  # the linear law's own braking speed at the box's edge
-        late = dt + self.tau
-        v_c = self.stop_speed(far + self.distance(v_in, brake, late), brake, late)
+        v_c = self.stop_speed(far + self.distance(v_in, brake, dt), brake, dt)
         return s * min(abs(e), self.ratio * v_c)

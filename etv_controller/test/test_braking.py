@@ -37,8 +37,7 @@ def test_on_the_curve_the_feedback_switches_exactly(curve, sign, v):
     y_d = 0.8
     brake = curve.drive + curve.plate.mu - sign * curve.spring(y_d)
     v_in = BOX / curve.ratio
-    late = DT + curve.tau
-    e = BOX + curve.distance(v, brake, late) - curve.distance(v_in, brake, late)
+    e = BOX + curve.distance(v, brake, DT) - curve.distance(v_in, brake, DT)
     seen = curve.error(sign * e, sign * v, y_d, DT)
     if curve.ratio * v < e:  # the line would brake later than the body can: the curve rules
         assert seen == pytest.approx(sign * curve.ratio * v, rel=1e-9)
@@ -58,15 +57,6 @@ def test_unchanged_inside_the_box_moving_away_and_never_later(curve):
     # continuous at the box's edge
     assert curve.error(BOX * (1 + 1e-9), 30.0, 0.8, DT) == pytest.approx(BOX, rel=1e-6)
     assert math.isfinite(curve.error(1.5, 1e-9, 0.8, DT))
-
-
-def test_braking_starts_a_tick_and_the_current_lag_late(curve):
-    """dv-e5: L / R = 1 ms; the curve's delay is the tick plus that lag."""
-    assert curve.tau == pytest.approx(1e-3)
-    brake, late = 1600.0, DT + curve.tau
-    assert curve.distance(20.0, brake, late) - curve.distance(20.0, brake) == pytest.approx(
-        20.0 * late
-    )
 
 
 def test_only_moves_to_a_new_set_point_are_shaped(curve):
