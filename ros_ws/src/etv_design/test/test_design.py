@@ -350,3 +350,20 @@ def test_loop_design_is_dv_e5s_at_the_body_time_scale():
     # in scaled time the same design: K = K_nom diag(1, 1/c), the same peak voltage
     np.testing.assert_allclose(fast.K[:, 0, :] * [1.0, c], nominal.K[:, 0, :], rtol=1e-4)
     assert fast.peak_voltage == pytest.approx(nominal.peak_voltage, rel=1e-4)
+
+
+def test_cli_defaults_are_the_loop_design_at_the_body_time_scale(tmp_path, capsys):
+    from etv_core.parameters import PhysicalParams, as_dict
+
+    p, c = PhysicalParams(), 1.25
+    body = dataclasses.replace(p, J=p.J / c**2, B=p.B / c, Kv=p.Kv / c, L=p.L / c)
+    path = tmp_path / "fast.yaml"
+    values = "\n".join(f"    {k}: {v!r}" for k, v in as_dict(body).items())
+    path.write_text(f"/**:\n  ros__parameters:\n    model: physical\n{values}\n")
+    assert main(["--params", str(path), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["pdc"]["alpha"] == pytest.approx(150.0 * c, rel=1e-12)
+    assert out["pdc"]["region"] == pytest.approx([0.01, c], rel=1e-12)
+    assert out["nuio"]["beta"] == pytest.approx(40.0 * c, rel=1e-12)
+    assert main(["--params", str(path), "--alpha", "40", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["pdc"]["alpha"] == 40.0
