@@ -19,7 +19,8 @@ time-optimal curve, and as before wherever the line is the earlier of the two. C
 in ``e``; equal to ``e`` inside the box. Only moves to a new set point are shaped (from its
 edge until the plate first reaches the box): a perturbation at a hold (a knock, an unknown
 torque the observer reads into its velocity estimate, up to 28 rad/s off) meets the line.
-Every nominal dv-e5 figure of the envelope and the paper scenario is unchanged. Allowing
+On dv-e5 the paper scenario is unchanged and of the 39 envelope cases only the 0.6 rad
+steps change (overshoot 0.04 -> 0.02 %, steady-state mean 0.14 -> 0.09 mrad). Allowing
 for the current's ``L / R`` too (one tick plus 1 ms on dv-e5) braked seed 1 earlier still
 but changed dv-e5's fastest approaches and, through where the plate then rests in its
 stiction band, the paper scenario's knock recovery (70 -> 72 ms): not kept.
