@@ -33,10 +33,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from etv_controller.body_estimate import BodyEstimate
 from etv_controller.reference_ff import ReferenceDerivatives
 from etv_controller.static_gain import StaticGain
+from etv_controller.velocity_bias import VelocityBias
 from etv_core.errors import ParameterError
 from etv_design.pid_design import DEFAULT_OMEGA
+from etv_core.parameters import as_parameter_set
 
 PDC_STRATEGIES = ("tracking", "paper")
 REST_WINDOW = 5
@@ -44,6 +47,14 @@ REST_WINDOW = 5
 EDGE_HOLDOFF = 10
 """[ticks] after a reference edge the integrator waits this long before it may judge the
 plate at rest (the plate needs 2-3 ticks to break away: current rise L/R = 1 ms)."""
+
+
+VELOCITY_SIGN = 0.3
+"""[rad/s] below this corrected velocity the body estimate takes the plate's sign as 0."""
+
+
+def _sgn(v: float) -> float:
+    return 1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0)
 
 
 STRATEGIES = PDC_STRATEGIES + ("switched-uio", "pid")
@@ -64,6 +75,7 @@ class ControllerConfig:
     fallback_ticks: int = 10  # consecutive rejected ticks before the safe 0 V command
     gain_rate: float = 0.8  # T-S law: step of the learned motor-gain ratio per hold, 0 = off
     gain_deadband: float = 0.05  # the learned ratio's distance from 1 ignored (friction scatter)
+    adapt: bool = True  # T-S law: estimate the body's coefficients online and use them
     pid_omega: float = DEFAULT_OMEGA  # strategy pid: triple closed-loop pole [rad/s] (pid_design)
 
     def __post_init__(self):
@@ -79,10 +91,11 @@ class ControllerConfig:
             raise ParameterError(
                 f"strategy must be one of {', '.join(STRATEGIES)}, got {self.strategy!r}"
             )
-        if not isinstance(self.reference_feedforward, bool):
-            raise ParameterError(
-                f"reference_feedforward must be true or false, got {self.reference_feedforward!r}"
-            )
+        for name in ("reference_feedforward", "adapt"):
+            if not isinstance(getattr(self, name), bool):
+                raise ParameterError(
+                    f"{name} must be true or false, got {getattr(self, name)!r}"
+                )
         for name in (
             "ki",
             "integral_zone",
@@ -158,6 +171,14 @@ class PDCController:
         self._gain = StaticGain(config.gain_rate, config.gain_deadband)
         self._hold: tuple[float, bool] | None = None  # (static feed-forward, a hold to learn
         # from) of the last tick
+        self._lam = plate.lam
+        self._est: BodyEstimate | None = None
+        if config.adapt and config.strategy == "tracking":
+            nominal = (self._a21, self._lam, self._av, self._mu, self._b, 0.0)
+            body = as_parameter_set(gains.params)  # the current's lag L/R
+            self._est = BodyEstimate(nominal, self._x10, body.L / body.R)
+        self._bias = VelocityBias(self._av - 1.0)
+        self._last: tuple[float, float, float] | None = None  # (x1, x2, x_hat_2) of last tick
 
     def _gain_times(self, x1: float, x2: float, e1: float, e2: float) -> float:
         """``sum h_i(x) K_i e`` in plain floats (rules of weight 0 skipped)."""
@@ -174,6 +195,10 @@ class PDCController:
         self._hold = None
         self._ref.reset()
         self._angles.clear()
+        self._bias.beta = 0.0
+        self._last = None
+        if self._est is not None:
+            self._est.reset()
 
     def _at_rest(self, x1: float, dt: float) -> bool:
         """The angle moved less than ``rest_speed`` over the last REST_WINDOW ticks (the
@@ -182,6 +207,30 @@ class PDCController:
         if len(self._angles) <= REST_WINDOW or dt <= 0.0:
             return False
         return abs(self._angles[-1] - self._angles[0]) < self.config.rest_speed * REST_WINDOW * dt
+
+    def _adapt(self, dt: float, x1: float, x2: float) -> tuple[float, ...]:
+        """Feed the body estimate this tick's angle and the last command, advance the
+        predicted NUIO velocity bias; the coefficients ``(a21, lam, av, mu, b, c)``."""
+        est = self._est
+        if est is None:
+            return (self._a21, self._lam, self._av, self._mu, self._b, 0.0)
+        v = x2 + self._bias.beta
+        est.update(dt, x1, self.u, _sgn(v) if abs(v) > VELOCITY_SIGN else 0.0)
+        a21, lam, av, mu, b, c = (float(t) for t in est.solve())
+        if self._last is not None and dt > 0.0:  # the model error over the last period
+            y, w, w_nuio = self._last
+            s1 = _sgn(y - self._x10)
+            delta = (
+                (b - self._b) * est.u_mean
+                + (av - self._av) * w
+                + (a21 - self._a21) * (y - self._x10)
+                - (lam - self._lam) * s1
+                - mu * _sgn(w)
+                + self._mu * _sgn(w_nuio)
+                + c
+            )
+            self._bias.update(dt, delta)
+        return a21, lam, av, mu, b, c
 
     def update(self, dt: float, x_hat, y_d: float) -> float:
         """The voltage command for this tick; holds on ``dt == 0`` only the integrator.
@@ -200,6 +249,8 @@ class PDCController:
             u = -(self._gain_times(x1, x2, x1, x2) + y_d)
             self.u = min(max(u, -vs), vs)
             return self.u
+        a21, lam, av, mu, b, c = self._adapt(dt, x1, x2)
+        x2_nuio, x2 = x2, x2 + self._bias.beta
         v, a = self._ref.update(dt, y_d)
         if self._ref.edge:  # a new set point: what the integrator held belonged to the last
             if self._hold is not None and self._hold[1]:
@@ -212,19 +263,19 @@ class PDCController:
         resting = self._at_rest(x1, dt)
         if resting and v == 0.0:  # the angle's own rate: the NUIO's drifts at rest off design
             x2 = (self._angles[-1] - self._angles[0]) / (REST_WINDOW * dt)
-        u_fb = -self._gain_times(x1, x2, x1 - y_d, x2 - v)
-        f2 = 0.0  # preload where the plate is, friction along r'
-        for w, f in zip(self._membership.weights2(x1 - self._x10, v), self._f2):
-            if w:
-                f2 += w * f
-        u_ff = (a - self._av * v - self._a21 * (y_d - self._x10) - f2) / self._b
+        self._last = (x1, x2, x2_nuio)
+        u_fb = -self._gain_times(x1, x2, x1 - y_d, x2 - v) * self._b / b
+        w0, w1, w2, w3 = self._membership.weights2(x1 - self._x10, v)
+        f2 = -lam * (w1 + w3 - w0 - w2) - mu * (w2 + w3 - w0 - w1)  # preload where the
+        # plate is, friction along r' (the offsets of RULE_SIGNS)
+        u_ff = (a - av * v - a21 * (y_d - self._x10) - f2 - c) / b
         self._hold = (
             u_ff,
             v == 0.0 and resting and self._gain.informative(y_d - x1, y_d - self._x10),
         )
         band = self.config.friction_band
         if v == 0.0 and band > 0.0:  # at rest the friction offsets cancel: push through stiction
-            u_ff += self._mu / self._b * min(max((y_d - x1) / band, -1.0), 1.0)
+            u_ff += mu / b * min(max((y_d - x1) / band, -1.0), 1.0)
         u = self._gain.applied() * (u_fb + u_ff) + self.z
         rest = resting and self._since_edge > EDGE_HOLDOFF
         if rest or v != 0.0 or abs(y_d - x1) >= self.config.integral_zone:  # not on approach

@@ -1,0 +1,134 @@
+"""Online estimate of the body's velocity-equation coefficients (regularised RLS).
+
+The reduced model (12), ``x2' = a21 (x1 - x10) - lam sgn(x1 - x10) + av x2 - mu sgn(x2)
++ b u + c``, is linear in ``theta = (a21, lam, av, mu, b, c)`` (``c``: a constant torque,
+e.g. the spring's offset when the limp-home angle is off). Its terms are passed through
+the state-variable filter ``F(s) = omega^2 / (s + omega)^2``, so the acceleration is
+``s^2 F`` of the measured angle (no double differentiation of a 0.4 mrad-quantised
+signal) and every regressor goes through the same filter:
+
+    s^2 F x1 = a21 F(x1 - x10) - lam F sgn(x1 - x10) + av s F x1 - mu F sgn(x2)
+               + b F u_i + c F 1,
+
+``u_i`` the command through the current's lag ``L/R``. The estimate minimises the
+weighted squared residual of the samples plus a prior at the nominal coefficients,
+``(theta - theta_0)' P0^-1 (theta - theta_0)``, ``P0 = diag((spread theta_0)^2)``. The
+equation holds only while the plate slides (stuck, friction is anything within
+``+-mu``), so a sample counts only once the angle has moved for the filter's whole memory
+(``MEMORY / omega``); without such samples the estimate stays where it is (at the prior
+on a plate that has not moved). The estimate is clipped to ``theta_0 (1 +- BOUND)``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+NAMES = ("a21", "lam", "av", "mu", "b", "c")
+BOUND = 0.5
+"""Largest relative distance of an estimate from its nominal value."""
+MEMORY = 3.0
+"""Filter memories (``1 / omega``) the plate must have moved for before a sample counts."""
+MOVING = 1.5e-3
+"""[rad] the angle moved at least this much over 3 ticks: the plate slides."""
+
+
+def _sgn(v: float) -> float:
+    return 1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0)
+
+
+class BodyEstimate:
+    """``update(dt, x1, u, v_sign)`` each tick; ``theta`` the current estimate."""
+
+    def __init__(
+        self,
+        nominal: tuple[float, ...],
+        x10: float,
+        tau: float,
+        omega: float = 300.0,
+        spread: float = 0.3,
+        noise: float = 30.0,
+    ):
+        if len(nominal) != len(NAMES):
+            raise ValueError(f"nominal needs {len(NAMES)} coefficients {NAMES}")
+        self.theta0 = np.asarray(nominal, dtype=float)
+        scale = np.abs(self.theta0)
+        scale[-1] = max(scale[-1], abs(nominal[0]) * 0.05)  # c: a 50 mrad limp-home error
+        self._prior = 1.0 / (spread * scale) ** 2
+        self._w = 1.0 / noise**2  # weight of one sample: its residual's variance
+        self.x10, self.tau, self.omega = float(x10), float(tau), float(omega)
+        self._lo = self.theta0 - BOUND * scale
+        self._hi = self.theta0 + BOUND * scale
+        self.reset()
+
+    def reset(self) -> None:
+        self.theta = self.theta0.copy()
+        self._info = np.zeros((6, 6))
+        self._vec = np.zeros(6)
+        self._f: list[float] | None = None  # filter states
+        self._i = 0.0  # current-lag state of the command
+        self.u_mean = 0.0  # the command through the lag, mean over the last period
+        self._angles: list[float] = []
+        self._moved = 0
+        self.samples = 0
+        self._fresh = False
+
+    def _discrete(self, dt: float) -> tuple[float, ...]:
+        """Zero-order-hold step of ``xi'' + 2 w xi' + w^2 xi = w^2 x``: ``(p11, p12, p21,
+        p22, g1, g2)`` (critically damped, closed form)."""
+        w = self.omega
+        e = math.exp(-w * dt)
+        p11 = e * (1.0 + w * dt)
+        p12 = e * dt
+        p21 = -(w**2) * dt * e
+        p22 = e * (1.0 - w * dt)
+        return p11, p12, p21, p22, 1.0 - p11, -p21
+
+    def update(self, dt: float, x1: float, u: float, v_sign: float) -> None:
+        """One tick: the angle ``x1`` now, the command ``u`` held since the last tick, the
+        sign of the plate's velocity (``v_sign``, 0 at rest)."""
+        if dt <= 0.0 or not (math.isfinite(x1) and math.isfinite(u)):
+            return
+        if self.tau > 0.0:
+            a = math.exp(-dt / self.tau)
+            start, self._i = self._i, u + (self._i - u) * a
+            u_i = u + (start - u) * (1.0 - a) * self.tau / dt
+        else:
+            u_i = u
+        self.u_mean = u_i
+        if self._f is None:  # start as if every input had been held forever
+            self._f = [x1, 0.0, _sgn(x1 - self.x10), 0.0, 0.0, 0.0, u_i, 0.0, 1.0, 0.0]
+            self._angles = [x1]
+            return
+        mid = 0.5 * (self._angles[-1] + x1)  # the angle over the period
+        inputs = (mid, _sgn(mid - self.x10), v_sign, u_i)
+        p11, p12, p21, p22, g1, g2 = self._discrete(dt)
+        f = self._f
+        before = list(f)
+        for j, x in enumerate(inputs + (1.0,)):
+            s0, s1 = f[2 * j], f[2 * j + 1]
+            f[2 * j] = p11 * s0 + p12 * s1 + g1 * x
+            f[2 * j + 1] = p21 * s0 + p22 * s1 + g2 * x
+        self._angles = (self._angles + [x1])[-4:]
+        moving = len(self._angles) == 4 and abs(self._angles[-1] - self._angles[0]) > MOVING
+        self._moved = self._moved + 1 if moving else 0
+        if self._moved * dt * self.omega < MEMORY:
+            return
+        # over the period: the mean acceleration, the regressors at its middle
+        acc = (f[1] - before[1]) / dt
+        m = [0.5 * (p + q) for p, q in zip(before, f)]
+        phi = np.array((m[0] - self.x10 * m[8], -m[2], m[1], -m[4], m[6], m[8]))
+        self._info += self._w * np.outer(phi, phi)
+        self._vec += self._w * phi * acc
+        self.samples += 1
+        self._fresh = True
+
+    def solve(self) -> np.ndarray:
+        """The estimate from the samples so far (re-solved only after new samples)."""
+        if self._fresh:
+            a = self._info + np.diag(self._prior)
+            rhs = self._vec + self._prior * self.theta0
+            self.theta = np.clip(np.linalg.solve(a, rhs), self._lo, self._hi)
+            self._fresh = False
+        return self.theta
