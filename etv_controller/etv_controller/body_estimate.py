@@ -30,6 +30,12 @@ BOUND = 0.5
 """Largest relative distance of an estimate from its nominal value."""
 MEMORY = 3.0
 """Filter memories (``1 / omega``) the plate must have moved for before a sample counts."""
+OUTLIER = 800.0
+"""[rad/s^2] a sample whose residual on the current estimate exceeds this is a torque the
+model does not have (a knock, a stop): it and the filter's memory after it are dropped
+(a 50 % gain error at 12 V is 730 rad/s^2); after one, samples wait ``SETTLE / omega``
+(the filtered pulse has decayed below the noise)."""
+SETTLE = 10.0
 MOVING = 1.5e-3
 """[rad] the angle moved at least this much over 3 ticks: the plate slides."""
 
@@ -69,6 +75,7 @@ class BodyEstimate:
         self._f: list[float] | None = None  # filter states
         self._i = 0.0  # current-lag state of the command
         self.u_mean = 0.0  # the command through the lag, mean over the last period
+        self._v = 0.0  # the filtered velocity through the lag (the back-EMF's current)
         self._angles: list[float] = []
         self._moved = 0
         self.samples = 0
@@ -110,6 +117,11 @@ class BodyEstimate:
             s0, s1 = f[2 * j], f[2 * j + 1]
             f[2 * j] = p11 * s0 + p12 * s1 + g1 * x
             f[2 * j + 1] = p21 * s0 + p22 * s1 + g2 * x
+        v_before = self._v
+        if self.tau > 0.0:
+            self._v = f[1] + (self._v - f[1]) * math.exp(-dt / self.tau)
+        else:
+            self._v = f[1]
         self._angles = (self._angles + [x1])[-4:]
         moving = len(self._angles) == 4 and abs(self._angles[-1] - self._angles[0]) > MOVING
         self._moved = self._moved + 1 if moving else 0
@@ -118,7 +130,11 @@ class BodyEstimate:
         # over the period: the mean acceleration, the regressors at its middle
         acc = (f[1] - before[1]) / dt
         m = [0.5 * (p + q) for p, q in zip(before, f)]
-        phi = np.array((m[0] - self.x10 * m[8], -m[2], m[1], -m[4], m[6], m[8]))
+        v_mid = 0.5 * (v_before + self._v)
+        phi = np.array((m[0] - self.x10 * m[8], -m[2], v_mid, -m[4], m[6], m[8]))
+        if abs(acc - float(phi @ self.solve())) > OUTLIER:
+            self._moved = -round((SETTLE - MEMORY) / (self.omega * dt))
+            return
         self._info += self._w * np.outer(phi, phi)
         self._vec += self._w * phi * acc
         self.samples += 1
