@@ -68,6 +68,10 @@ SPECS = {
     "gain_deadband": Spec(
         "T-S law: distance of the learned scale-down from 1 that is ignored", 0.0, 1.0
     ),
+    "adapt": Spec(
+        "T-S law: estimate the body's coefficients online and use them (body_estimate)",
+        read_only=True,
+    ),
     "v_supply": Spec("command saturation [V]", 0.1, 100.0),
     "fallback_ticks": Spec("consecutive rejected ticks before the safe 0 V command", 1, 1000000),
     "pid_omega": Spec("strategy pid: triple closed-loop pole [rad/s]", 1.0, 2000.0, read_only=True),

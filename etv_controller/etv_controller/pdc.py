@@ -38,8 +38,8 @@ from etv_controller.reference_ff import ReferenceDerivatives
 from etv_controller.static_gain import StaticGain
 from etv_controller.velocity_bias import VelocityBias
 from etv_core.errors import ParameterError
-from etv_design.pid_design import DEFAULT_OMEGA
 from etv_core.parameters import as_parameter_set
+from etv_design.pid_design import DEFAULT_OMEGA
 
 PDC_STRATEGIES = ("tracking", "paper")
 REST_WINDOW = 5
@@ -51,6 +51,16 @@ plate at rest (the plate needs 2-3 ticks to break away: current rise L/R = 1 ms)
 
 VELOCITY_SIGN = 0.3
 """[rad/s] below this corrected velocity the body estimate takes the plate's sign as 0."""
+
+
+BIAS_DEADBAND = 0.05
+"""Relative distance of the estimated b and av from nominal that the velocity-bias
+prediction ignores (their scatter on the nominal body is 1-2 %)."""
+
+
+def _beyond(x: float, tol: float) -> float:
+    """``x`` with ``+-tol`` taken off (0 within)."""
+    return x - tol if x > tol else (x + tol if x < -tol else 0.0)
 
 
 def _sgn(v: float) -> float:
@@ -93,9 +103,7 @@ class ControllerConfig:
             )
         for name in ("reference_feedforward", "adapt"):
             if not isinstance(getattr(self, name), bool):
-                raise ParameterError(
-                    f"{name} must be true or false, got {getattr(self, name)!r}"
-                )
+                raise ParameterError(f"{name} must be true or false, got {getattr(self, name)!r}")
         for name in (
             "ki",
             "integral_zone",
@@ -219,15 +227,13 @@ class PDCController:
         a21, lam, av, mu, b, c = (float(t) for t in est.solve())
         if self._last is not None and dt > 0.0:  # the model error over the last period
             y, w, w_nuio = self._last
-            s1 = _sgn(y - self._x10)
+            db = BIAS_DEADBAND
             delta = (
-                (b - self._b) * est.u_mean
-                + (av - self._av) * w
-                + (a21 - self._a21) * (y - self._x10)
-                - (lam - self._lam) * s1
-                - mu * _sgn(w)
-                + self._mu * _sgn(w_nuio)
-                + c
+                _beyond(b - self._b, db * self._b) * est.u_mean
+                + _beyond(av - self._av, db * -self._av) * w
+                + _beyond(a21 - self._a21, 2 * db * -self._a21) * (y - self._x10)
+                - _beyond(lam - self._lam, 2 * db * self._lam) * _sgn(y - self._x10)
+                + self._mu * (_sgn(w_nuio) - _sgn(w))
             )
             self._bias.update(dt, delta)
         return a21, lam, av, mu, b, c
@@ -251,6 +257,7 @@ class PDCController:
             return self.u
         a21, lam, av, mu, b, c = self._adapt(dt, x1, x2)
         x2_nuio, x2 = x2, x2 + self._bias.beta
+        self._last = (x1, x2, x2_nuio)
         v, a = self._ref.update(dt, y_d)
         if self._ref.edge:  # a new set point: what the integrator held belonged to the last
             if self._hold is not None and self._hold[1]:
@@ -263,7 +270,6 @@ class PDCController:
         resting = self._at_rest(x1, dt)
         if resting and v == 0.0:  # the angle's own rate: the NUIO's drifts at rest off design
             x2 = (self._angles[-1] - self._angles[0]) / (REST_WINDOW * dt)
-        self._last = (x1, x2, x2_nuio)
         u_fb = -self._gain_times(x1, x2, x1 - y_d, x2 - v) * self._b / b
         w0, w1, w2, w3 = self._membership.weights2(x1 - self._x10, v)
         f2 = -lam * (w1 + w3 - w0 - w2) - mu * (w2 + w3 - w0 - w1)  # preload where the

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from etv_controller.body_estimate import NAMES, BodyEstimate
+from etv_controller.velocity_bias import VelocityBias
 
 NOMINAL = dict(a21=-41.4, lam=188.6, av=-50.8, mu=135.2, b=121.6, c=0.0)
 X10, TAU, DT = 0.1, 1e-3, 1e-3
@@ -85,3 +86,16 @@ def test_frozen_on_a_plate_that_does_not_move():
 def test_bounded():
     est = BodyEstimate(tuple(NOMINAL[n] for n in NAMES), X10, TAU)
     assert np.all(est._hi >= est.theta0) and np.all(est._lo <= est.theta0)
+
+
+def test_velocity_bias_follows_the_error_equation():
+    pole, delta = -51.8, 100.0
+    bias = VelocityBias(pole)
+    for _ in range(500):  # 0.5 s: 26 time constants
+        bias.update(1e-3, delta)
+    assert bias.beta == pytest.approx(-delta / pole, rel=1e-6)  # the steady state
+    bias.beta = 1.0
+    bias.update(1e-3, 0.0)
+    assert bias.beta == pytest.approx(math.exp(pole * 1e-3))
+    with pytest.raises(ValueError):
+        VelocityBias(1.0)

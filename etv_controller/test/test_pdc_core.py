@@ -69,8 +69,11 @@ def test_friction_compensation_at_rest_pushes_towards_the_reference(gains, e):
 def test_reference_velocity_and_acceleration_are_fed_forward(gains):
     """On a smooth reference the law adds the model's inverse along the trajectory (velocity,
     acceleration, friction in the direction of motion) and stops braking the velocity."""
-    ff = PDCController(gains, ControllerConfig(ki=0.0))
-    static = PDCController(gains, ControllerConfig(ki=0.0, reference_feedforward=False))
+    # the estimate fed here is no body's response to the command: nothing to adapt to
+    ff = PDCController(gains, ControllerConfig(ki=0.0, adapt=False))
+    static = PDCController(
+        gains, ControllerConfig(ki=0.0, reference_feedforward=False, adapt=False)
+    )
     w, dt = 2 * math.pi * 2.0, 1e-3
     diff = []
     for k in range(60):
