@@ -12,6 +12,8 @@ for bit (tests/test_run.py); `--lockstep N` also runs the first N cases through 
     python benchmarks/bench_envelope.py                 # everything, ~5 min on one core
     python benchmarks/bench_envelope.py --quick         # ts-pdc, nominal only
     python benchmarks/bench_envelope.py --cases sine --controllers pid
+    python benchmarks/bench_envelope.py --controllers ts-pdc --cases staircase "knock at" \
+        "step 0.01 mid" "limp-home 0.1 -> 0.05" --random-bodies 6   # off design only
 
 Goals (T-S PDC + NUIO, nominal dv-e5): edges >= 0.3 rad settle within 1.15 x the
 bang-bang floor, smaller ones within floor + 20 ms; overshoot within the settling
@@ -62,6 +64,27 @@ def off_design() -> dict[str, dict]:
         ("strong motor, light body", 1.2, 0.8),
     ):
         out[label] = {n: getattr(p, n) * fm for n in motor} | {n: getattr(p, n) * fb for n in body}
+    return out
+
+
+def random_bodies(n: int, seed: int) -> dict[str, dict]:
+    """``n`` bodies with every parameter of :func:`off_design` drawn uniformly within
+    +-20 % (Kt and Kv together), seeded: bodies the law was not tuned on."""
+    import numpy as np
+
+    p = load_parameter_set("dv-e5")
+    rng = np.random.default_rng(seed)
+    out = {}
+    for i in range(n):
+        f = {k: float(rng.uniform(0.8, 1.2)) for k in ("J", "B", "Kt", "R", "L", "m1", "D", "Fs")}
+        f["theta0"] = float(rng.uniform(0.8, 1.2))
+        f["Kv"] = f["Kt"]
+        label = (
+            f"random {seed}.{i} ("
+            + " ".join(f"{k}{v - 1:+.0%}" for k, v in f.items() if k != "Kv")
+            + ")"
+        )
+        out[label] = {k: getattr(p, k) * v for k, v in f.items()}
     return out
 
 
@@ -193,7 +216,9 @@ def _slow_edge(e: dict, e0: dict, q: float, body) -> str:
     )
 
 
-def run_off_design(cases, gains, nominal: dict) -> tuple[list[str], int]:
+def run_off_design(
+    cases, gains, nominal: dict, variants: dict, tuning: dict | None = None
+) -> tuple[list[str], int]:
     """Off-design rows and the number of variants that miss a goal."""
     lines = [
         "| plant | worst edge / nominal settling | knock recovery [ms] | finite | sensor fault "
@@ -202,11 +227,13 @@ def run_off_design(cases, gains, nominal: dict) -> tuple[list[str], int]:
     ]
     failed = 0
     nominal_body = load_parameter_set("dv-e5")
-    for label, change in off_design().items():
+    for label, change in variants.items():
         body = dataclasses.replace(nominal_body, **change)
         worst, rec, ok, fault, bad = 0.0, None, True, None, []
         for case in cases:
-            r = envelope.run_case(case, "ts-pdc", gains, changes=change, floors=False)
+            r = envelope.run_case(
+                case, "ts-pdc", gains, changes=change, floors=False, tuning=tuning
+            )
             ok &= r["finite"]
             fault = fault or r["fault_time"]
             if r["recovery"] is not None and r["group"] == "knock":
@@ -251,6 +278,18 @@ def main() -> int:
     ap.add_argument("--seed", type=int, default=0, help="staircase and pedal seed (default 0)")
     ap.add_argument("--no-off-design", action="store_true")
     ap.add_argument(
+        "--random-bodies",
+        type=int,
+        default=0,
+        metavar="N",
+        help="off design: N seeded random bodies (every parameter within +-20 %%) instead "
+        "of the listed plants",
+    )
+    ap.add_argument("--body-seed", type=int, default=1, help="seed of --random-bodies")
+    ap.add_argument(
+        "--no-adapt", action="store_true", help="T-S law without its online body estimate"
+    )
+    ap.add_argument(
         "--out", type=Path, default=ROOT / "docs" / "ENVELOPE.md", help="markdown summary"
     )
     opts = ap.parse_args()
@@ -264,11 +303,12 @@ def main() -> int:
         print("bench_envelope: no case matches --cases", file=sys.stderr)
         return 2
     gains = loop_gains("dv-e5")
+    tuning = {"adapt": False} if opts.no_adapt else None
     t0 = time.perf_counter()
     results, nominal = [], {}
     for case in cases:
         for ctrl in controllers:
-            r = envelope.run_case(case, ctrl, gains)
+            r = envelope.run_case(case, ctrl, gains, tuning=tuning if ctrl == "ts-pdc" else None)
             results.append(r)
             if ctrl == "ts-pdc":
                 nominal[case.name] = r
@@ -296,7 +336,12 @@ def main() -> int:
     cases_off = [c for c in cases if any(c.name.startswith(s) for s in OFF_DESIGN_CASES)]
     if not (opts.quick or opts.no_off_design) and "ts-pdc" in controllers and cases_off:
         print("== off-design plants, ts-pdc (gains designed for nominal dv-e5)")
-        off, failed = run_off_design(cases_off, gains, nominal)
+        variants = (
+            random_bodies(opts.random_bodies, opts.body_seed)
+            if opts.random_bodies
+            else off_design()
+        )
+        off, failed = run_off_design(cases_off, gains, nominal, variants, tuning)
         print(f"off design: {len(off) - 2 - failed} of {len(off) - 2} plants meet every goal")
         lines += [
             "",
@@ -307,7 +352,8 @@ def main() -> int:
             *off,
         ]
     print(f"({time.perf_counter() - t0:.0f} s)")
-    if opts.out and not opts.cases and not opts.controllers and not opts.quick:
+    partial = opts.cases or opts.controllers or opts.quick or opts.random_bodies or opts.no_adapt
+    if opts.out and not partial:
         opts.out.write_text("\n".join(lines) + "\n")
         print(f"wrote {opts.out}")
     return 0
