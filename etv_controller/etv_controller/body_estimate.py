@@ -33,9 +33,15 @@ MEMORY = 3.0
 OUTLIER = 800.0
 """[rad/s^2] a sample whose residual on the current estimate exceeds this is a torque the
 model does not have (a knock, a stop): it and the filter's memory after it are dropped
-(a 50 % gain error at 12 V is 730 rad/s^2); after one, samples wait ``SETTLE / omega``
-(the filtered pulse has decayed below the noise)."""
+(a 50 % gain error at 12 V is 730 rad/s^2); after one, and after the start, samples
+wait ``SETTLE / omega`` (the filtered pulse has decayed below the noise)."""
 SETTLE = 10.0
+CANDIDATES = 41
+"""Limp-home angles tried, spread evenly over ``x10 (1 +- SPAN)``."""
+SPAN = 0.5
+SWITCH = 20.0
+"""Summed squared residual (in units of the residual's variance) by which a limp-home
+candidate must beat the current one before the estimate moves to it."""
 MOVING = 1.5e-3
 """[rad] the angle moved at least this much over 3 ticks: the plate slides."""
 
@@ -64,6 +70,10 @@ class BodyEstimate:
         self._prior = 1.0 / (spread * scale) ** 2
         self._w = 1.0 / noise**2  # weight of one sample: its residual's variance
         self.x10, self.tau, self.omega = float(x10), float(tau), float(omega)
+        n = CANDIDATES
+        self.candidates = tuple(
+            self.x10 * (1.0 + SPAN * (2.0 * i / (n - 1) - 1.0)) for i in range(n)
+        )
         self._lo = self.theta0 - BOUND * scale
         self._hi = self.theta0 + BOUND * scale
         self.reset()
@@ -78,8 +88,13 @@ class BodyEstimate:
         self._v = 0.0  # the filtered velocity through the lag (the back-EMF's current)
         self._angles: list[float] = []
         self._moved = 0
+        self._quiet = 0  # ticks since the last outlier
         self.samples = 0
         self._fresh = False
+        self._pc: list[list[float]] = []  # the preload's filter state per limp-home candidate
+        self._cost = [0.0] * CANDIDATES
+        self._sel = CANDIDATES // 2  # the nominal limp-home angle
+        self.x10_hat = self.x10
 
     def _discrete(self, dt: float) -> tuple[float, ...]:
         """Zero-order-hold step of ``xi'' + 2 w xi' + w^2 xi = w^2 x``: ``(p11, p12, p21,
@@ -107,6 +122,7 @@ class BodyEstimate:
         if self._f is None:  # start as if every input had been held forever
             self._f = [x1, 0.0, _sgn(x1 - self.x10), 0.0, 0.0, 0.0, u_i, 0.0, 1.0, 0.0]
             self._angles = [x1]
+            self._pc = [[_sgn(x1 - c), 0.0] for c in self.candidates]
             return
         mid = 0.5 * (self._angles[-1] + x1)  # the angle over the period
         inputs = (mid, _sgn(mid - self.x10), v_sign, u_i)
@@ -117,6 +133,12 @@ class BodyEstimate:
             s0, s1 = f[2 * j], f[2 * j + 1]
             f[2 * j] = p11 * s0 + p12 * s1 + g1 * x
             f[2 * j + 1] = p21 * s0 + p22 * s1 + g2 * x
+        mc = []
+        for st, c in zip(self._pc, self.candidates):
+            x = _sgn(mid - c)
+            s0, s1 = st
+            st[0], st[1] = p11 * s0 + p12 * s1 + g1 * x, p21 * s0 + p22 * s1 + g2 * x
+            mc.append(0.5 * (s0 + st[0]))
         v_before = self._v
         if self.tau > 0.0:
             self._v = f[1] + (self._v - f[1]) * math.exp(-dt / self.tau)
@@ -125,16 +147,29 @@ class BodyEstimate:
         self._angles = (self._angles + [x1])[-4:]
         moving = len(self._angles) == 4 and abs(self._angles[-1] - self._angles[0]) > MOVING
         self._moved = self._moved + 1 if moving else 0
-        if self._moved * dt * self.omega < MEMORY:
-            return
         # over the period: the mean acceleration, the regressors at its middle
         acc = (f[1] - before[1]) / dt
         m = [0.5 * (p + q) for p, q in zip(before, f)]
         v_mid = 0.5 * (v_before + self._v)
-        phi = np.array((m[0] - self.x10 * m[8], -m[2], v_mid, -m[4], m[6], m[8]))
-        if abs(acc - float(phi @ self.solve())) > OUTLIER:
-            self._moved = -round((SETTLE - MEMORY) / (self.omega * dt))
+        sel = self._sel
+        phi = (m[0] - self.x10 * m[8], -mc[sel], v_mid, -m[4], m[6], m[8])
+        theta = self.solve()
+        r = acc - sum(p * t for p, t in zip(phi, theta))
+        if abs(r) > OUTLIER:
+            self._quiet = 0  # a torque the model does not have, on any tick
+        else:
+            self._quiet += 1
+        w = self.omega * dt
+        if self._moved * w < MEMORY or self._quiet * w < SETTLE:
             return
+        lam = float(theta[1])
+        cost = self._cost
+        for i, q in enumerate(mc):
+            cost[i] += self._w * (r + lam * (q - mc[sel])) ** 2
+        best = min(range(len(cost)), key=cost.__getitem__)
+        if cost[sel] - cost[best] > SWITCH:
+            self._sel, self.x10_hat = best, self.candidates[best]
+        phi = np.array(phi)
         self._info += self._w * np.outer(phi, phi)
         self._vec += self._w * phi * acc
         self.samples += 1

@@ -232,7 +232,9 @@ class PDCController:
                 _beyond(b - self._b, db * self._b) * est.u_mean
                 + _beyond(av - self._av, db * -self._av) * w
                 + _beyond(a21 - self._a21, 2 * db * -self._a21) * (y - self._x10)
-                - _beyond(lam - self._lam, 2 * db * self._lam) * _sgn(y - self._x10)
+                - (self._lam + _beyond(lam - self._lam, 2 * db * self._lam))
+                * _sgn(y - est.x10_hat)
+                + self._lam * _sgn(y - self._x10)
                 + self._mu * (_sgn(w_nuio) - _sgn(w))
             )
             self._bias.update(dt, delta)
@@ -271,7 +273,8 @@ class PDCController:
         if resting and v == 0.0:  # the angle's own rate: the NUIO's drifts at rest off design
             x2 = (self._angles[-1] - self._angles[0]) / (REST_WINDOW * dt)
         u_fb = -self._gain_times(x1, x2, x1 - y_d, x2 - v) * self._b / b
-        w0, w1, w2, w3 = self._membership.weights2(x1 - self._x10, v)
+        x10 = self._x10 if self._est is None else self._est.x10_hat
+        w0, w1, w2, w3 = self._membership.weights2(x1 - x10, v)
         f2 = -lam * (w1 + w3 - w0 - w2) - mu * (w2 + w3 - w0 - w1)  # preload where the
         # plate is, friction along r' (the offsets of RULE_SIGNS)
         u_ff = (a - av * v - a21 * (y_d - self._x10) - f2 - c) / b
