@@ -42,6 +42,11 @@ SPAN = 0.5
 SWITCH = 20.0
 """Summed squared residual (in units of the residual's variance) by which a limp-home
 candidate must beat the current one before the estimate moves to it."""
+STUCK = 8e-4
+"""[rad] the last 4 angles lie within this: the plate is stuck (two sensor quanta)."""
+FEASIBLE = 1.25
+"""Static friction's bound on a stuck plate's force balance, relative to the estimate
+(plus 20 rad/s^2: the estimate's error at a few volts)."""
 MOVING = 1.5e-3
 """[rad] the angle moved at least this much over 3 ticks: the plate slides."""
 
@@ -160,20 +165,37 @@ class BodyEstimate:
         else:
             self._quiet += 1
         w = self.omega * dt
+        a21, lam, _, mu, b, c0 = (float(t) for t in theta)
+        cost = self._cost
+        a = self._angles
+        if len(a) == 4 and max(a) - min(a) <= STUCK and self._quiet * w >= SETTLE:
+            # stuck: the forces balance within static friction; a candidate that puts the
+            # preload on the other side needs more than that (by up to 2 lam - mu)
+            static = b * u_i + a21 * (mid - self.x10) + c0
+            bound = FEASIBLE * mu + 20.0
+            for i, cand in enumerate(self.candidates):
+                if abs(mid - cand) > STUCK:
+                    excess = abs(static - lam * _sgn(mid - cand)) - bound
+                    if excess > 0.0:
+                        cost[i] += self._w * excess * excess
+            self._switch()
         if self._moved * w < MEMORY or self._quiet * w < SETTLE:
             return
-        lam = float(theta[1])
-        cost = self._cost
         for i, q in enumerate(mc):
             cost[i] += self._w * (r + lam * (q - mc[sel])) ** 2
-        best = min(range(len(cost)), key=cost.__getitem__)
-        if cost[sel] - cost[best] > SWITCH:
-            self._sel, self.x10_hat = best, self.candidates[best]
+        self._switch()
         phi = np.array(phi)
         self._info += self._w * np.outer(phi, phi)
         self._vec += self._w * phi * acc
         self.samples += 1
         self._fresh = True
+
+    def _switch(self) -> None:
+        """Move the limp-home estimate to the best candidate if it beats the current one."""
+        cost = self._cost
+        best = min(range(len(cost)), key=cost.__getitem__)
+        if cost[self._sel] - cost[best] > SWITCH:
+            self._sel, self.x10_hat = best, self.candidates[best]
 
     def solve(self) -> np.ndarray:
         """The estimate from the samples so far (re-solved only after new samples)."""
