@@ -42,8 +42,11 @@ SPAN = 0.5
 SWITCH = 20.0
 """Summed squared residual (in units of the residual's variance) by which a limp-home
 candidate must beat the current one before the estimate moves to it."""
-STUCK = 8e-4
-"""[rad] the last 4 angles lie within this: the plate is stuck (two sensor quanta)."""
+STUCK = 1e-3
+"""[rad] the last 4 angles lie within this: the plate is stuck (2.5 sensor quanta)."""
+DETENT = 3e-3
+"""[rad] a stuck plate this close to a candidate may sit in that candidate's detent, where
+the preload takes any value within +-lam: it says nothing about that candidate."""
 FEASIBLE = 1.25
 """Static friction's bound on a stuck plate's force balance, relative to the estimate
 (plus 20 rad/s^2: the estimate's error at a few volts)."""
@@ -168,13 +171,13 @@ class BodyEstimate:
         a21, lam, _, mu, b, c0 = (float(t) for t in theta)
         cost = self._cost
         a = self._angles
-        if len(a) == 4 and max(a) - min(a) <= STUCK and self._quiet * w >= SETTLE:
+        if len(a) == 4 and max(a) - min(a) <= STUCK and self._quiet * w >= MEMORY:
             # stuck: the forces balance within static friction; a candidate that puts the
             # preload on the other side needs more than that (by up to 2 lam - mu)
             static = b * u_i + a21 * (mid - self.x10) + c0
             bound = FEASIBLE * mu + 20.0
             for i, cand in enumerate(self.candidates):
-                if abs(mid - cand) > STUCK:
+                if abs(mid - cand) > DETENT:  # nearer, it may hold the plate in its detent
                     excess = abs(static - lam * _sgn(mid - cand)) - bound
                     if excess > 0.0:
                         cost[i] += self._w * excess * excess
@@ -191,11 +194,17 @@ class BodyEstimate:
         self._fresh = True
 
     def _switch(self) -> None:
-        """Move the limp-home estimate to the best candidate if it beats the current one."""
-        cost = self._cost
-        best = min(range(len(cost)), key=cost.__getitem__)
-        if cost[self._sel] - cost[best] > SWITCH:
-            self._sel, self.x10_hat = best, self.candidates[best]
+        """If the best candidate beats the current one by ``SWITCH``, move the limp-home
+        estimate to the nearest of those within ``SWITCH / 2`` of the best (the data often
+        rule out one side only: least change)."""
+        cost, sel = self._cost, self._sel
+        low = min(cost)
+        if cost[sel] - low > SWITCH:
+            near = min(
+                (i for i, q in enumerate(cost) if q <= low + 0.5 * SWITCH),
+                key=lambda i: abs(i - sel),
+            )
+            self._sel, self.x10_hat = near, self.candidates[near]
 
     def solve(self) -> np.ndarray:
         """The estimate from the samples so far (re-solved only after new samples)."""
