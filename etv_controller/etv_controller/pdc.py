@@ -232,8 +232,7 @@ class PDCController:
                 _beyond(b - self._b, db * self._b) * est.u_mean
                 + _beyond(av - self._av, db * -self._av) * w
                 + _beyond(a21 - self._a21, 2 * db * -self._a21) * (y - self._x10)
-                - (self._lam + _beyond(lam - self._lam, 2 * db * self._lam))
-                * _sgn(y - est.x10_hat)
+                - (self._lam + _beyond(lam - self._lam, 2 * db * self._lam)) * _sgn(y - est.x10_hat)
                 + self._lam * _sgn(y - self._x10)
                 + self._mu * (_sgn(w_nuio) - _sgn(w))
             )

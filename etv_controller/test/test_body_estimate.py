@@ -14,9 +14,9 @@ NOMINAL = dict(a21=-41.4, lam=188.6, av=-50.8, mu=135.2, b=121.6, c=0.0)
 X10, TAU, DT = 0.1, 1e-3, 1e-3
 
 
-def simulate(body: dict, volts, quantum=4e-4, substeps=50, x0=0.6):
+def simulate(body: dict, volts, quantum=4e-4, substeps=50, x0=0.6, x10=X10):
     """Angle samples of (12) with the current's lag ``TAU`` and stiction, driven by ``volts``
-    (one command a tick)."""
+    (one command a tick); ``x10`` the body's limp-home angle."""
     x1, x2, i = x0, 0.0, 0.0
     h = DT / substeps
     out = []
@@ -24,8 +24,8 @@ def simulate(body: dict, volts, quantum=4e-4, substeps=50, x0=0.6):
         out.append(round(x1 / quantum) * quantum)
         for _ in range(substeps):
             i += h * (u - i) / TAU
-            s = 1.0 if x1 > X10 else -1.0
-            drive = body["a21"] * (x1 - X10) - body["lam"] * s + body["b"] * i + body["c"]
+            s = 1.0 if x1 > x10 else -1.0
+            drive = body["a21"] * (x1 - x10) - body["lam"] * s + body["b"] * i + body["c"]
             if x2 == 0.0 and abs(drive) <= body["mu"]:
                 continue  # stuck
             f = body["mu"] * (math.copysign(1.0, x2) if x2 else math.copysign(1.0, drive))
@@ -37,9 +37,9 @@ def simulate(body: dict, volts, quantum=4e-4, substeps=50, x0=0.6):
     return np.array(out)
 
 
-def run(body: dict, volts) -> BodyEstimate:
+def run(body: dict, volts, **kw) -> BodyEstimate:
     est = BodyEstimate(tuple(NOMINAL[n] for n in NAMES), X10, TAU)
-    y = simulate(body, volts)
+    y = simulate(body, volts, **kw)
     u_prev = 0.0
     for k, x1 in enumerate(y):
         v = (y[k] - y[k - 2]) if k >= 2 else 0.0
@@ -80,7 +80,17 @@ def test_frozen_on_a_plate_that_does_not_move():
     hold = (188.6 + 41.4 * 0.5) / 121.6  # within the friction band: the plate stays stuck
     est = run(body, np.full(1500, hold))
     assert est.samples == 0
-    assert np.array_equal(est.theta, est.theta0)
+    assert np.array_equal(est.theta, est.theta0) and est.x10_hat == X10
+
+
+@pytest.mark.parametrize("x10", [0.07, 0.1, 0.13])
+def test_limp_home_angle_from_moves_across_it(x10):
+    """A body whose limp-home angle is off (the spring's offset moves with it) driven back
+    and forth across it: the estimate lands on the candidate nearest the true angle."""
+    body = dict(NOMINAL, c=NOMINAL["a21"] * (X10 - x10))
+    est = run(body, square(1500, 0.0, 4.0, period=160), x0=0.2, x10=x10)
+    assert est.samples > 100
+    assert est.x10_hat == pytest.approx(x10, abs=2.6e-3)
 
 
 def test_bounded():

@@ -125,3 +125,15 @@ def test_a_resting_plate_is_not_braked_by_a_drifting_velocity_estimate(gains):
         um = moving.update(1e-3, (0.77 + 3e-3 * k, 3.0), 0.8)
     k2 = float(np.array(moving._membership.weights2(0.791 - moving._x10, 3.0)) @ moving._K[:, 1])
     assert um < clean.update(1e-3, (0.791, 0.0), 0.8) - 0.5 * k2 * 3.0
+
+
+def test_adaptation_is_the_nominal_law_until_the_plate_slides(gains):
+    """A plate that has not slid gives the body estimate nothing: the adaptive law commands
+    what the nominal one does, tick for tick."""
+    on, off = (PDCController(gains, ControllerConfig(adapt=a)) for a in (True, False))
+    rng = np.random.default_rng(3)
+    for k in range(300):
+        ref = 0.8 if k < 150 else 0.81
+        x = (0.8 + 4e-4 * rng.integers(-1, 2), float(rng.normal(0.0, 0.2)))
+        assert on.update(1e-3, x, ref) == pytest.approx(off.update(1e-3, x, ref), abs=1e-9)
+    assert on._est.samples == 0 and on._bias.beta == 0.0
