@@ -176,12 +176,15 @@ class BodyEstimate:
             # preload on the other side needs more than that (by up to 2 lam - mu)
             static = b * u_i + a21 * (mid - self.x10) + c0
             bound = FEASIBLE * mu + 20.0
-            for i, cand in enumerate(self.candidates):
-                if abs(mid - cand) > DETENT:  # nearer, it may hold the plate in its detent
-                    excess = abs(static - lam * _sgn(mid - cand)) - bound
-                    if excess > 0.0:
-                        cost[i] += self._w * excess * excess
-            self._switch()
+            above, below = abs(static - lam) - bound, abs(static + lam) - bound
+            if min(above, below) <= 0.0 < max(above, below):  # one side explains it (with
+                # neither the plate is breaking away or something pushes it: no balance)
+                for i, cand in enumerate(self.candidates):
+                    if abs(mid - cand) > DETENT:  # nearer, it may hold the plate in its detent
+                        excess = above if mid > cand else below
+                        if excess > 0.0:
+                            cost[i] += self._w * excess * excess
+                self._switch()
         if self._moved * w < MEMORY or self._quiet * w < SETTLE:
             return
         for i, q in enumerate(mc):
