@@ -58,6 +58,11 @@ BIAS_DEADBAND = 0.05
 prediction ignores (their scatter on the nominal body is 1-2 %)."""
 
 
+USE_DEADBAND = (0.12, 0.08, 0.03, 0.08, 0.03)
+"""Relative distances of the estimated (a21, lam, av, mu, b) from nominal that the law
+ignores: their scatter on the nominal body (a21 up to 9 %, lam and mu 2-6 %, av and b 1-2 %)."""
+
+
 def _beyond(x: float, tol: float) -> float:
     """``x`` with ``+-tol`` taken off (0 within)."""
     return x - tol if x > tol else (x + tol if x < -tol else 0.0)
@@ -237,7 +242,15 @@ class PDCController:
                 + self._mu * (_sgn(w_nuio) - _sgn(w))
             )
             self._bias.update(dt, delta)
-        return a21, lam, av, mu, b, c
+        tol = USE_DEADBAND
+        return (
+            self._a21 + _beyond(a21 - self._a21, tol[0] * -self._a21),
+            self._lam + _beyond(lam - self._lam, tol[1] * self._lam),
+            self._av + _beyond(av - self._av, tol[2] * -self._av),
+            self._mu + _beyond(mu - self._mu, tol[3] * self._mu),
+            self._b + _beyond(b - self._b, tol[4] * self._b),
+            c,
+        )
 
     def update(self, dt: float, x_hat, y_d: float) -> float:
         """The voltage command for this tick; holds on ``dt == 0`` only the integrator.
