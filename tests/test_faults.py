@@ -207,7 +207,9 @@ def test_model_error_is_not_a_sensor_fault(gains):
     case = next(c for c in envelope.cases() if c.name == "limp-home 0.1 -> 0.05")
     for tolerated in (True, False):
         tuning = {} if tolerated else {"residual.model_spread": 0.0, "residual.supply_min": 99.0}
-        sc = envelope.scenario(case, changes={"theta0": 0.13})
+        # the nominal law (the subject is the observer's residual): with the adaptive one,
+        # which learns the limp-home angle, the untolerated monitor does not latch here
+        sc = envelope.scenario(case, changes={"theta0": 0.13}, tuning={"adapt": False})
         sc = dataclasses.replace(
             sc, sections={**sc.sections, "observer": {**sc.sections["observer"], **tuning}}
         )
