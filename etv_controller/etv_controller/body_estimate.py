@@ -170,8 +170,8 @@ class BodyEstimate:
         w = self.omega * dt
         a21, lam, _, mu, b, c0 = (float(t) for t in theta)
         cost = self._cost
-        a = self._angles
-        if len(a) == 4 and max(a) - min(a) <= STUCK and self._quiet * w >= MEMORY:
+        last = self._angles
+        if len(last) == 4 and max(last) - min(last) <= STUCK and self._quiet * w >= MEMORY:
             # stuck: the forces balance within static friction; a candidate that puts the
             # preload on the other side needs more than that (by up to 2 lam - mu)
             static = b * u_i + a21 * (mid - self.x10) + c0
