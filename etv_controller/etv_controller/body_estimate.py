@@ -1,4 +1,4 @@
-"""Online estimate of the body's velocity-equation coefficients (regularised RLS).
+"""Online estimate of the body's velocity-equation coefficients and limp-home angle.
 
 The reduced model (12), ``x2' = a21 (x1 - x10) - lam sgn(x1 - x10) + av x2 - mu sgn(x2)
 + b u + c``, is linear in ``theta = (a21, lam, av, mu, b, c)`` (``c``: a constant torque,
@@ -17,6 +17,12 @@ equation holds only while the plate slides (stuck, friction is anything within
 ``+-mu``), so a sample counts only once the angle has moved for the filter's whole memory
 (``MEMORY / omega``); without such samples the estimate stays where it is (at the prior
 on a plate that has not moved). The estimate is clipped to ``theta_0 (1 +- BOUND)``.
+
+The limp-home angle enters through the preload's sign change, not linearly: each of
+``CANDIDATES`` angles keeps its own filtered preload sign; sliding samples add each
+candidate's squared residual, and a stuck plate whose force balance only one side of the
+preload explains within static friction penalises the candidates on the other side.
+``x10_hat`` moves when a candidate beats it by ``SWITCH``.
 """
 
 from __future__ import annotations
@@ -128,12 +134,12 @@ class BodyEstimate:
             u_i = u
         self.u_mean = u_i
         if self._f is None:  # start as if every input had been held forever
-            self._f = [x1, 0.0, _sgn(x1 - self.x10), 0.0, 0.0, 0.0, u_i, 0.0, 1.0, 0.0]
+            self._f = [x1, 0.0, 0.0, 0.0, u_i, 0.0, 1.0, 0.0]  # angle, v sign, command, 1
             self._angles = [x1]
             self._pc = [[_sgn(x1 - c), 0.0] for c in self.candidates]
             return
         mid = 0.5 * (self._angles[-1] + x1)  # the angle over the period
-        inputs = (mid, _sgn(mid - self.x10), v_sign, u_i)
+        inputs = (mid, v_sign, u_i)
         p11, p12, p21, p22, g1, g2 = self._discrete(dt)
         f = self._f
         before = list(f)
@@ -160,7 +166,7 @@ class BodyEstimate:
         m = [0.5 * (p + q) for p, q in zip(before, f)]
         v_mid = 0.5 * (v_before + self._v)
         sel = self._sel
-        phi = (m[0] - self.x10 * m[8], -mc[sel], v_mid, -m[4], m[6], m[8])
+        phi = (m[0] - self.x10 * m[6], -mc[sel], v_mid, -m[2], m[4], m[6])
         theta = self.solve()
         r = acc - sum(p * t for p, t in zip(phi, theta))
         if abs(r) > OUTLIER:
