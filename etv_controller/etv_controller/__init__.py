@@ -2,6 +2,8 @@
 
 Modules:
 
+* ``body_estimate``: Online estimate of the body's velocity-equation coefficients and
+  limp-home angle.
 * ``fallback``: The controller's safety layer: input plausibility and the fallback to a safe
   command.
 * ``monitor``: Level-2 function monitoring, as the E-Gas concept has it (pure core, no ROS).
@@ -14,9 +16,12 @@ Modules:
   holds.
 * ``strategies``: Which control law a strategy name means, for the node and the no-ROS closed loop.
 * ``switched``: The switched-system baseline's per-mode state feedback plus integrator.
+* ``velocity_bias``: The NUIO's velocity error predicted from a model error, for the tracking
+  law.
 """
 
 __all__ = [
+    "body_estimate",
     "fallback",
     "monitor",
     "node",
@@ -26,6 +31,7 @@ __all__ = [
     "static_gain",
     "strategies",
     "switched",
+    "velocity_bias",
 ]
 
 from etv_core.cli_exit import lazy_main

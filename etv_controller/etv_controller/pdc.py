@@ -19,7 +19,12 @@ Strategies:
   window instead of the estimate, which drifts at rest when the plant is off design.
   Feedback, feed-forward and friction compensation are scaled down by a ratio learned at
   holds when the body needs less voltage than the model (a stronger motor:
-  :mod:`etv_controller.static_gain`).
+  :mod:`etv_controller.static_gain`). With ``adapt`` the law estimates the body online
+  (:mod:`etv_controller.body_estimate`) and uses the estimate in the feed-forward
+  (``a21, av, b, c``, the preload at the estimated limp-home side), the friction
+  compensation (``mu / b``), the feedback's scale (``b / b_hat``: the certified ``b K``)
+  and the NUIO's velocity bias it predicts (:mod:`etv_controller.velocity_bias`);
+  deviations within the nominal body's scatter (``USE_DEADBAND``) are ignored.
   See ``docs/CONTROL.md`` for the derivation from (12), (20) and (21).
 * ``paper``: the paper's law (20), ``u = -sum h_i (K_i x_hat + y_d)``, kept so
   users can see that it does not make the angle follow ``y_d``.
