@@ -178,7 +178,6 @@ class PDCController:
         self._a21 = float(gains.A[0, 1, 0])
         self._av = float(gains.A[0, 1, 1])
         self._b = float(gains.B[0, 1, 0])
-        self._f2 = tuple(float(f) for f in np.asarray(gains.offsets, dtype=float)[:, 1])  # (r,)
         vs = config.v_supply
         self._ref = ReferenceDerivatives(abs(self._b) * vs, abs(self._b * vs / self._av))
         self._angles: deque = deque(maxlen=REST_WINDOW + 1)
