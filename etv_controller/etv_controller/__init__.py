@@ -2,6 +2,8 @@
 
 Modules:
 
+* ``body_estimate``: Online estimate of the body's velocity-equation coefficients and
+  limp-home angle.
 * ``braking``: The tracking law's braking point outside the certified box: no later than the
   body's own.
 * ``fallback``: The controller's safety layer: input plausibility and the fallback to a safe
@@ -16,9 +18,12 @@ Modules:
   holds.
 * ``strategies``: Which control law a strategy name means, for the node and the no-ROS closed loop.
 * ``switched``: The switched-system baseline's per-mode state feedback plus integrator.
+* ``velocity_bias``: The NUIO's velocity error predicted from a model error, for the tracking
+  law.
 """
 
 __all__ = [
+    "body_estimate",
     "braking",
     "fallback",
     "monitor",
@@ -29,6 +34,7 @@ __all__ = [
     "static_gain",
     "strategies",
     "switched",
+    "velocity_bias",
 ]
 
 from etv_core.cli_exit import lazy_main
