@@ -248,3 +248,53 @@ def test_ctrl_c_exits_cleanly(domain_id):
             proc.wait()
     assert proc.returncode == 0, err
     assert "Traceback" not in err
+
+
+def test_start_gate_holds_tick_0_until_matched_and_go(ros_context, probe):
+    """start_readers: no tick before the publisher has its readers and the run says go;
+    the first tick comes at the go's t0, not before (etv_ros.start_gate)."""
+    from rclpy.parameter import Parameter
+    from std_msgs.msg import Float64
+
+    from etv_ros.start_gate import StartSignal
+
+    executor, node = probe
+    go = StartSignal(node)
+    ref_node = ReferenceNode(
+        context=ros_context,
+        parameter_overrides=[
+            Parameter("lockstep", value=False),
+            Parameter("start_readers", value="etv/reference=1"),
+        ],
+    )
+    executor.add_node(ref_node)
+    end = time.monotonic() + 0.3
+    while time.monotonic() < end:  # no reader yet: the node does not report, nor tick
+        executor.spin_once(timeout_sec=0.02)
+    assert go.reported() == 0 and ref_node._loop.tick == 0
+    arrivals: list[float] = []
+    node.create_subscription(
+        Float64, contract.REFERENCE, lambda _m: arrivals.append(time.time()), topic_qos()
+    )
+    assert spin_until(executor, lambda: go.reported() == 1)  # matched: it reports
+    end = time.monotonic() + 0.2
+    while time.monotonic() < end:  # and still waits for the go
+        executor.spin_once(timeout_sec=0.02)
+    assert not arrivals
+    t0 = go.go(0.2)
+    assert spin_until(executor, lambda: len(arrivals) >= 10)
+    assert arrivals[0] >= t0
+    assert ref_node._loop.gate.t0 == t0
+
+
+def test_start_readers_is_checked():
+    from etv_ros.start_gate import format_readers, parse_readers
+
+    assert parse_readers("etv/angle=3, etv/voltage=2") == {"etv/angle": 3, "etv/voltage": 2}
+    assert parse_readers(format_readers({"etv/a": 1, "/diagnostics": 2})) == {
+        "etv/a": 1,
+        "/diagnostics": 2,
+    }
+    for bad in ("etv/angle", "etv/angle=x", "=3"):
+        with pytest.raises(ParameterError, match="start_readers"):
+            parse_readers(bad)

@@ -33,16 +33,21 @@ def check_nodes(
     to_ros_params,
     lockstep: bool,
     domain_id: int,
-) -> None:
+) -> dict[str, tuple[str, ...]]:
     """Build and destroy each node of ``params`` (node name -> ROS parameters); raise
-    :class:`ParameterError` naming the section and the problem on the first failure."""
+    :class:`ParameterError` naming the section and the problem on the first failure.
+    Returns the contract topics each node subscribes (what its readers are, for
+    :mod:`etv_ros.start_gate`)."""
     import rclpy
     from rclpy.context import Context
     from rclpy.exceptions import ParameterException
     from rclpy.logging import LoggingSeverity, set_logger_level
 
+    from etv_core import contract
+
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain_id)
+    reads: dict[str, tuple[str, ...]] = {}
     try:
         for name, values in params.items():
             where = f"scenario {scenario_name}: {SECTION_OF.get(name, name)}"
@@ -59,9 +64,12 @@ def check_nodes(
                 set_logger_level(name, LoggingSeverity.UNSET)
             try:
                 unknown = sorted(k for k in values if not node.has_parameter(k))
+                subscribed = (sub.topic_name for sub in node.subscriptions)
+                reads[name] = tuple(t for t in subscribed if t in contract.TOPIC_TYPES)
             finally:
                 node.destroy_node()
             if unknown:
                 raise ParameterError(f"{where}: unknown parameter(s) {', '.join(unknown)}")
     finally:
         rclpy.try_shutdown(context=ctx)
+    return reads

@@ -36,6 +36,7 @@ from etv_bringup.scenario import Scenario, describe_scenarios, load_scenario
 from etv_core import contract
 from etv_core.cli_exit import quiet_on_closed_pipe, stop_on_sigterm
 from etv_core.text import plain
+from etv_ros import start_gate
 from etv_ros.env import prepare_ros_env
 
 ENTRY_POINTS = {
@@ -56,6 +57,7 @@ MAX_DURATION = 3600.0  # [s] simulated; about 3.6 GB of bag at 1 kHz
 BYTES_PER_MESSAGE = 62  # measured: a 3 s realtime bag held 33962 messages in 2.10 MB
 GUARD_SETTLE = 0.2  # [s] discovery window before tick 0 for another run's publishers
 GUARD_PERIOD = 0.1  # [s] the domain is checked for foreign publishers this often
+START_LEAD = 0.1  # [s] realtime, two and many: tick 0 this long after the go (every process has it)
 
 
 class RunError(RuntimeError):
@@ -267,10 +269,13 @@ def run_in_process(
     namespace: str = "/",
     live: tuple[str, int] | None = None,
     remote: tuple[str, ...] = (),
+    reads: dict[str, tuple[str, ...]] | None = None,
 ) -> RunResult:
     """All nodes in one process and one executor; the nodes named in ``remote`` (``--processes
     two``: :data:`TWO_REMOTE`) in a second process (:mod:`etv_bringup.group`); ``live``:
-    serve Foxglove on (host, port)."""
+    serve Foxglove on (host, port). ``reads``: the topics each node subscribes (from
+    :func:`etv_bringup.preflight.check_nodes`), needed with ``remote``: every node then
+    waits for its readers and the common start (:mod:`etv_ros.start_gate`)."""
     import rclpy
     from rclpy.context import Context
     from rclpy.task import Future
@@ -286,6 +291,23 @@ def run_in_process(
     try:
         classes = _node_classes()
         params = node_parameters(scenario, gains)
+        gated = any(n in remote for n in params)
+        far_reads: Counter = Counter()  # topic -> readers in the far process
+        if gated:
+            if reads is None:
+                raise ValueError("run_in_process with remote nodes needs reads")
+            far_reads = _readers(reads, remote)
+            answer = _answer_topic(scenario)
+            recorded = list(recorded_topics(lockstep))  # what the recorder reads from far nodes
+            params = {
+                n: {
+                    **v,
+                    start_gate.PARAMETER: start_readers(
+                        reads, lockstep, answer, recorded if n in remote else [contract.DIAGNOSTICS]
+                    ),
+                }
+                for n, v in params.items()
+            }
         far = (
             [
                 _start_group(
@@ -297,7 +319,7 @@ def run_in_process(
                     namespace,
                 )
             ]
-            if any(n in remote for n in params)
+            if gated
             else []
         )
         for name, values in params.items():
@@ -335,6 +357,7 @@ def run_in_process(
         recorder.tap(p for n in nodes + ([master] if master else []) for p in n.publishers)
         nodes.append(recorder)
         recorder.start()
+        go = start_gate.StartSignal(recorder) if gated else None
         show = _Progress(scenario.duration, progress)
         deadline = time.monotonic() + START_TIMEOUT
         alive = (lambda: _check_alive(far)) if far else (lambda: None)
@@ -342,8 +365,16 @@ def run_in_process(
             _wait_matched(executor, nodes + [master], deadline)
             if far:
                 _wait_remote(
-                    executor, nodes + [master], master, recorder, scenario, remote, deadline, far
+                    executor,
+                    nodes + [master],
+                    master,
+                    recorder,
+                    scenario,
+                    far_reads,
+                    deadline,
+                    far,
                 )
+                _wait_reported(executor, go, len(params), deadline, far)
             guard = _DomainGuard(master, scenario, domain_id, recorder)
             guard.settle(executor)
             t0, cpu0 = time.monotonic(), time.process_time()
@@ -353,10 +384,14 @@ def run_in_process(
         else:
             _wait_matched(executor, nodes, deadline)
             if far:
-                _wait_remote(executor, nodes, None, recorder, scenario, remote, deadline, far)
+                _wait_remote(executor, nodes, None, recorder, scenario, far_reads, deadline, far)
+                _wait_reported(executor, go, len(params), deadline, far)
             guard = _DomainGuard(recorder, scenario, domain_id, recorder)
             guard.settle(executor)
             t0, cpu0 = time.monotonic(), time.process_time()
+            if go is not None:  # every node's tick 0 at once, START_LEAD from now
+                go.go(START_LEAD)
+                t0 += START_LEAD
             end, never = t0 + scenario.duration, Future()
             while (left := end - time.monotonic()) > 0:
                 executor.spin_until_future_complete(never, timeout_sec=min(SPIN_SLICE, left))
@@ -401,21 +436,6 @@ TWO_REMOTE = ("etv_observer", "etv_controller")
 the clock master in this one. A lockstep tick then crosses the process boundary twice (the
 angle out, the command back)."""
 
-_READS = {
-    "etv_plant": lambda sc: ("/etv/voltage",),
-    "etv_reference": lambda sc: (),
-    "etv_observer": lambda sc: ("/etv/angle", "/etv/voltage"),
-    "etv_controller": lambda sc: (
-        ("/etv/estimate/angle", "/etv/estimate/velocity", "/etv/reference")
-        + (("/etv/angle",) if _controller_strategy(sc) == "pid" else ())
-    ),
-}
-"""Topics each node reads (what a far node must have matched before the first tick)."""
-
-
-def _controller_strategy(scenario: Scenario) -> str:
-    return str(scenario.sections.get("controller", {}).get("strategy", "tracking"))
-
 
 def _start_group(names, params, out: Path, lockstep: bool, domain_id: int, namespace: str):
     """Start ``names`` in one child process with their parameter files in ``out/params``."""
@@ -430,16 +450,37 @@ def _start_group(names, params, out: Path, lockstep: bool, domain_id: int, names
     return subprocess.Popen(cmd, env=dict(os.environ, ROS_DOMAIN_ID=str(domain_id)))
 
 
-def _readers(scenario: Scenario, names) -> Counter:
-    """Readers per topic among the scenario's nodes named in ``names``."""
-    return Counter(t for n in scenario.node_parameters() if n in names for t in _READS[n](scenario))
+def _readers(reads: dict[str, tuple[str, ...]], names) -> Counter:
+    """Readers per topic among the nodes named in ``names`` (``reads``: node -> topics)."""
+    return Counter(t for n, topics in reads.items() if n in names for t in topics)
 
 
-def _wait_remote(executor, local_nodes, master, recorder, scenario, remote, deadline, procs):
+def start_readers(reads, lockstep: bool, answer: str, recorded) -> str:
+    """A node's ``start_readers`` (:mod:`etv_ros.start_gate`): the readers of every topic in
+    the run: the nodes' (``reads``), the clock master's of ``answer`` (lockstep) and the
+    recorder's of the topics in ``recorded`` (those it reads through DDS from this node)."""
+    counts = _readers(reads, reads)
+    if lockstep:
+        counts[answer] += 1
+    counts.update(recorded)
+    return start_gate.format_readers({contract.relative(t): n for t, n in counts.items()})
+
+
+def _wait_reported(executor, go, nodes: int, deadline: float, procs) -> None:
+    """Spin until ``nodes`` nodes have reported their publishers matched (``go``)."""
+    while go.reported() < nodes:
+        _check_alive(procs)
+        if time.monotonic() > deadline:
+            raise RunError(
+                f"discovery timed out: {go.reported()} of {nodes} nodes have their readers matched"
+            )
+        executor.spin_once(timeout_sec=0.02)
+
+
+def _wait_remote(executor, local_nodes, master, recorder, scenario, reads, deadline, procs):
     """Spin until the far process's nodes are up: the recorder matched to every producer,
-    each topic they read has a reader per far node, and (lockstep) /clock its subscription
-    in every process; then half a second for the far nodes to match each other."""
-    reads = _readers(scenario, remote)
+    each topic they read (``reads``: topic -> readers there) has a reader per far node, and
+    (lockstep) /clock its subscription in every process."""
     local = Counter(sub.topic_name for node in local_nodes for sub in node.subscriptions)
     produced = _produced_topics(scenario)
 
@@ -460,9 +501,6 @@ def _wait_remote(executor, local_nodes, master, recorder, scenario, remote, dead
         _check_alive(procs)
         if time.monotonic() > deadline:
             raise RunError("discovery timed out: the second process's nodes did not come up")
-        executor.spin_once(timeout_sec=0.05)
-    settle = time.monotonic() + 0.5
-    while time.monotonic() < settle:
         executor.spin_once(timeout_sec=0.05)
 
 
@@ -585,9 +623,12 @@ def run_processes(
     progress: bool = True,
     namespace: str = "/",
     live: tuple[str, int] | None = None,
+    reads: dict[str, tuple[str, ...]] | None = None,
 ) -> RunResult:
     """Each node its own process; this process runs the clock master (lockstep); the
-    recorder process serves Foxglove on ``live`` = (host, port)."""
+    recorder process serves Foxglove on ``live`` = (host, port). ``reads``: the topics each
+    node subscribes (:func:`etv_bringup.preflight.check_nodes`): every node waits for its
+    readers and the common start (:mod:`etv_ros.start_gate`)."""
     import rclpy
     from rclpy.context import Context
 
@@ -604,9 +645,16 @@ def run_processes(
     executor = make_executor(ctx)
     try:
         mode = ["-p", f"lockstep:={'true' if lockstep else 'false'}"]
+        if reads is None:
+            raise ValueError("run_processes needs reads")
+        gate = start_readers(
+            reads, lockstep, _answer_topic(scenario), list(recorded_topics(lockstep))
+        )
+        n_nodes = len(reads)
         for name, values in node_parameters(scenario, gains).items():
             path = param_dir / f"{name}.yaml"
             clean = {k: list(v) if isinstance(v, tuple) else v for k, v in values.items()}
+            clean[start_gate.PARAMETER] = gate
             path.write_text(yaml.safe_dump({name: {"ros__parameters": clean}}))
             procs.append(
                 subprocess.Popen(
@@ -630,7 +678,6 @@ def run_processes(
         recorder = subprocess.Popen(rec_cmd, env=env)
         procs.append(recorder)
         show = _Progress(scenario.duration, progress)
-        n_nodes = len(scenario.nodes)
         deadline = time.monotonic() + START_TIMEOUT
         if lockstep:
             master = ClockMaster(
@@ -640,13 +687,15 @@ def run_processes(
                 answer_topic=_answer_topic(scenario),
             )
             executor.add_node(master)
+            go = start_gate.StartSignal(master)
             # one /clock subscription per process (etv_ros.clock_dispatch; the recorder's own)
             matched = _RecorderMatched(master, [*_produced_topics(scenario), contract.CLOCK_TOPIC])
-            readers = _readers(scenario, scenario.node_parameters())  # + recorder, master
+            readers = _readers(reads, reads)  # + recorder, master
             readers.update({t: 1 for t in readers})
             readers[_answer_topic(scenario)] += 1
             while (
                 master.clock_subscribers() < n_nodes + 1
+                or go.reported() < n_nodes  # every node's publishers matched to their readers
                 or not matched.all
                 or any(
                     master.count_subscribers(contract.relative(t)) < n for t, n in readers.items()
@@ -656,11 +705,9 @@ def run_processes(
                 if time.monotonic() > deadline:
                     raise RunError(
                         "discovery timed out: not every node came up "
-                        f"(recorder unmatched on {matched.missing})"
+                        f"(recorder unmatched on {matched.missing}; {go.reported()} of "
+                        f"{n_nodes} nodes matched to their readers)"
                     )
-                executor.spin_once(timeout_sec=0.05)
-            settle = time.monotonic() + 1.0  # let the nodes match each other too
-            while time.monotonic() < settle:
                 executor.spin_once(timeout_sec=0.05)
             guard = _DomainGuard(master, scenario, domain_id)
             guard(force=True)
@@ -671,24 +718,28 @@ def run_processes(
         else:
             watcher = rclpy.create_node("etv_run_watch", context=ctx)
             executor.add_node(watcher)
+            go = start_gate.StartSignal(watcher)
             # every publisher up, and the recorder matched with every one it records
             matched = _RecorderMatched(watcher, _produced_topics(scenario))
             wanted = [contract.ANGLE] + [_OUTPUT[n] for n in scenario.nodes if n in _OUTPUT]
             wanted = [contract.relative(t) for t in wanted]
-            while not matched.all or not all(watcher.count_publishers(t) >= 1 for t in wanted):
+            while (
+                not matched.all
+                or go.reported() < n_nodes  # every node's publishers matched to their readers
+                or not all(watcher.count_publishers(t) >= 1 for t in wanted)
+            ):
                 _check_alive(procs)
                 if time.monotonic() > deadline:
                     raise RunError(
                         "discovery timed out: not every node came up "
-                        f"(recorder unmatched on {matched.missing})"
+                        f"(recorder unmatched on {matched.missing}; {go.reported()} of "
+                        f"{n_nodes} nodes matched to their readers)"
                     )
-                executor.spin_once(timeout_sec=0.05)
-            settle = time.monotonic() + 1.0  # let the nodes match each other too
-            while time.monotonic() < settle:
                 executor.spin_once(timeout_sec=0.05)
             guard = _DomainGuard(watcher, scenario, domain_id)
             guard(force=True)
-            t0 = time.monotonic()
+            go.go(START_LEAD)  # every node's tick 0 at once
+            t0 = time.monotonic() + START_LEAD
             while time.monotonic() - t0 < scenario.duration:
                 _check_alive(procs)
                 guard()
@@ -942,7 +993,7 @@ def run(
             raise type(exc)(f"scenario {scenario.name}: design: {exc}") from None
         from etv_bringup.preflight import check_nodes
 
-        check_nodes(
+        reads = check_nodes(
             scenario.name,
             node_parameters(scenario, gains),
             _node_classes(),
@@ -958,10 +1009,12 @@ def run(
         raise
     lockstep = mode == "lockstep"
     if processes == "many":
-        return run_processes(scenario, out, lockstep, domain_id, gains, progress, namespace, live)
+        return run_processes(
+            scenario, out, lockstep, domain_id, gains, progress, namespace, live, reads
+        )
     remote = TWO_REMOTE if processes == "two" else ()
     return run_in_process(
-        scenario, out, lockstep, domain_id, gains, progress, namespace, live, remote
+        scenario, out, lockstep, domain_id, gains, progress, namespace, live, remote, reads
     )
 
 

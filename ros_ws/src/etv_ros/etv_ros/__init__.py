@@ -18,6 +18,7 @@ Modules:
 * ``params_file``: Checks of the ROS params files a user hands a node (--ros-args --params-file
   FILE).
 * ``qos``: The rclpy QoS profiles of the contract (etv_core.contract.QOS).
+* ``start_gate``: The common start of a run spread over processes (etv-run --processes two|many).
 * ``timing``: Timer jitter, deadline misses and step cost of a realtime loop, in constant memory.
 * ``wire``: std_msgs/Float64 as the bytes on the wire, for the 1 kHz publishes and inputs.
 """
@@ -36,6 +37,7 @@ __all__ = [
     "node_params",
     "params_file",
     "qos",
+    "start_gate",
     "timing",
     "wire",
 ]

@@ -13,6 +13,10 @@ and publishes its outputs from ``step``, once per tick.
   angle of this tick), ``lag=1`` from the previous tick (the plant applies the
   controller's command of the previous tick), which breaks the loop.
 
+With the ``start_readers`` parameter (``etv-run`` across processes) the first tick waits
+for the node's publishers to match their readers and for the run's common start
+(:mod:`etv_ros.start_gate`).
+
 Bad timing of the inputs is counted, never fatal:
 
 * ``extra[topic]``: messages beyond the contract's one per tick. In realtime, a
@@ -37,6 +41,7 @@ from dataclasses import dataclass
 from std_msgs.msg import Float64
 
 from etv_core import contract
+from etv_ros import start_gate
 from etv_ros.message_info import with_info
 from etv_ros.qos import topic_qos
 from etv_ros.timing import TickTiming, timer_next_release
@@ -108,6 +113,16 @@ def declare_loop_params(node) -> tuple[bool, float]:
             floating_point_range=[FloatingPointRange(from_value=1.0, to_value=10000.0, step=0.0)],
         ),
     )
+    node.declare_parameter(
+        start_gate.PARAMETER,
+        "",
+        ParameterDescriptor(
+            description="hold the first tick until each publisher has matched this many "
+            "readers (TOPIC=COUNT,...), then start on the run's go (etv-run sets it; empty: "
+            "start at once)",
+            read_only=True,
+        ),
+    )
     lockstep = node.get_parameter("lockstep").value
     if lockstep and not node.get_parameter("use_sim_time").value:
         from rclpy.parameter import Parameter
@@ -146,17 +161,49 @@ class TickLoop:
             )
             for i in self._inputs
         ]
+        self._timer = None
+        readers = ""
+        if node.has_parameter(start_gate.PARAMETER):
+            readers = node.get_parameter(start_gate.PARAMETER).value
+        self.gate = None  # etv_ros.start_gate: the first tick waits for the run's go
+        if readers:
+            on_go = (lambda _t0: None) if lockstep else self._start_timer_at
+            self.gate = start_gate.StartGate(node, start_gate.parse_readers(readers), on_go)
         if lockstep:  # the process's one /clock subscription also sets the node's sim time
             from etv_ros.clock_dispatch import ClockDispatch
 
             ClockDispatch.join(node, self._on_clock)
-            self._timer = None
-        else:  # on the steady clock: no jumps of the system clock in the schedule
-            from rclpy.clock import Clock, ClockType
+        elif self.gate is None:
+            self._start_timer()
 
-            steady = Clock(clock_type=ClockType.STEADY_TIME)
-            self._timer = node.create_timer(self.period, self._on_timer, clock=steady)
-            self.timing = TickTiming(self.period, timer_next_release(self._timer))
+    def _start_timer(self) -> None:
+        """The realtime timer, on the steady clock: no jumps of the system clock in the
+        schedule."""
+        from rclpy.clock import Clock, ClockType
+
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._timer = self._node.create_timer(self.period, self._on_timer, clock=steady)
+        self.timing = TickTiming(self.period, timer_next_release(self._timer))
+
+    def _start_timer_at(self, t0: float) -> None:
+        """Start the realtime timer so that its first tick is at ``t0`` [s, system clock]
+        (at once if that has passed)."""
+        import time
+
+        delay = t0 - time.time() - self.period
+        if delay <= 0.0:
+            self._start_timer()
+            return
+        from rclpy.clock import Clock, ClockType
+
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        once: list = []
+
+        def fire() -> None:
+            self._node.destroy_timer(once[0])
+            self._start_timer()
+
+        once.append(self._node.create_timer(delay, fire, clock=steady))
 
     def _make_cb(self, topic: str):
         inp = next(i for i in self._inputs if i.topic == topic)
