@@ -345,3 +345,31 @@ def test_scenario_numbers_in_exponent_form_are_numbers(tmp_path):
     scenario = load_scenario(str(tmp_path / "s.yaml"))
     assert scenario.duration == 0.1
     assert scenario.node_parameters()["etv_plant"]["disturbance.d_std"] == 1e-5
+
+
+@pytest.mark.parametrize("processes", ["one", "two"])
+def test_etv_run_on_the_local_bus_equals_the_pure_cores(tmp_path, processes):
+    """The etv-run command: its process's nodes talk without DDS (etv_ros.local_bus), still
+    bit for bit the pure cores, every message of the process stamped with its tick."""
+    scenario = PAPER.with_overrides(duration=0.5, seed=4)
+    out = tmp_path / processes
+    cmd = [str(Path(sys.executable).parent / "etv-run"), "--duration", "0.5", "--seed", "4"]
+    cmd += ["--processes", processes, "--out", str(out), "--no-plots", "--quiet"]
+    cmd += ["--domain-id", str(next_domain_id())]
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=240)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "talk without DDS" in proc.stderr
+    values = _values(out)
+    cores = simulate(scenario, load_gains(out / "gains.yaml"))
+    for topic in contract.DATA_TOPICS:
+        assert len(values[topic]) == 500, topic
+        np.testing.assert_array_equal(values[topic], cores[topic], err_msg=topic)
+    bag = read_bag(out)
+    local = contract.DATA_TOPICS + contract.SAFETY_TOPICS if processes == "one" else ()
+    for topic in local:  # recorded at the publish (Recorder.tap), on the bus too
+        np.testing.assert_array_equal(
+            bag.topics[topic].log_time, np.arange(500, dtype=np.int64) * 1_000_000, topic
+        )
+    assert len(bag.topics[contract.DIAGNOSTICS].log_time) > 0  # the nodes' own, tapped
+    assert sum(json.loads(bag.custom_data["lost_messages"]).values()) == 0

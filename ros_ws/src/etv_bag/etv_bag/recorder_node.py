@@ -291,10 +291,13 @@ class Recorder(Node):
         self.counts[topic] += len(entries)
         return True
 
-    def tap(self, publishers) -> list[str]:
+    def tap(self, publishers, shared: bool = False) -> list[str]:
         """Record the single-publisher topics of these in-process ``publishers`` as they are
         published, without a DDS reader (see the module docstring); returns the topics tapped.
-        Call before :meth:`start`, from the thread that publishes."""
+        ``shared``: also the other recorded topics (``/diagnostics``), keeping their DDS
+        reader for other processes' publishers (for a process whose readers do not see its
+        own writers: :mod:`etv_ros.local_bus`). Call before :meth:`start`, from the thread
+        that publishes."""
         if not self.polling:
             raise RuntimeError("Recorder.tap needs polling=True")
         topic_of = {channel: t for t, channel in self._channel.items()}
@@ -311,13 +314,15 @@ class Recorder(Node):
 
         for pub in publishers:
             topic = topic_of.get(pub.topic_name)
-            if topic is None or topic not in self._single_publisher or topic in self._tapped:
+            single = topic in self._single_publisher
+            if topic is None or not (single or shared) or (single and topic in self._tapped):
                 continue
-            sub = self._subs.pop(topic)
-            if sub is self._clock_sub:
-                self._clock_sub = None
-            self.destroy_subscription(sub)
-            queue = self._tapped[topic] = deque()
+            if single:
+                sub = self._subs.pop(topic)
+                if sub is self._clock_sub:
+                    self._clock_sub = None
+                self.destroy_subscription(sub)
+            queue = self._tapped.setdefault(topic, deque())
             stamp = None if topic == contract.CLOCK_TOPIC and sim else now  # None: its own time
             pub.publish = self._tapped_publish(pub, queue, stamp)
         return list(self.tapped)
@@ -329,14 +334,20 @@ class Recorder(Node):
 
     @staticmethod
     def _tapped_publish(pub, queue: deque, stamp):
-        """``pub.publish`` that also queues ``(log_time, publish_time, data)`` for the bag."""
+        """``pub.publish`` that also queues ``(log_time, publish_time, data)`` for the bag
+        (queued first: a :class:`etv_ros.local_bus.LocalBus` publish may run the next ticks
+        before it returns)."""
         handle, append, wall = pub.handle, queue.append, time.time_ns
+        send = pub.__dict__.get("publish")  # a LocalBus's, else rclpy's (called directly)
 
         def publish(msg) -> None:
             data = msg if isinstance(msg, bytes) else serialize_message(msg)
+            append((stamp() if stamp is not None else clock_ns(data), wall(), data))
+            if send is not None:
+                send(data)
+                return
             with handle:
                 handle.publish_raw(data)
-            append((stamp() if stamp is not None else clock_ns(data), wall(), data))
 
         return publish
 

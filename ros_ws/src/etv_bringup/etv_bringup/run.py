@@ -18,6 +18,7 @@ metrics, 2: the run could not be done, 130: interrupted. The summary's
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import json
 import os
@@ -53,6 +54,7 @@ _OUTPUT = {
 START_TIMEOUT = 30.0  # [s] for discovery of every node
 STALL_TIMEOUT = 10.0  # [s] a lockstep tick that takes longer aborts the run
 SPIN_SLICE = 0.25  # [s] the lockstep drive loop checks progress and the processes this often
+PAUSE_SPIN = 0.001  # [s] the executor's turn at each pause of an inline lockstep (1 % of a slice)
 MAX_DURATION = 3600.0  # [s] simulated; about 3.6 GB of bag at 1 kHz
 BYTES_PER_MESSAGE = 62  # measured: a 3 s realtime bag held 33962 messages in 2.10 MB
 GUARD_SETTLE = 0.2  # [s] discovery window before tick 0 for another run's publishers
@@ -283,12 +285,16 @@ def run_in_process(
     from etv_bag.recorder_node import LOCKSTEP_POLL_PERIOD, POLL_PERIOD, Recorder
     from etv_ros.clock_master import ClockMaster
     from etv_ros.entry import make_executor
+    from etv_ros.local_bus import LocalBus
 
     ctx = Context()
     _init(ctx, domain_id, namespace_args(namespace, lockstep))
     nodes, far = [], []
     executor = master = None
     try:
+        bus = LocalBus.install(ctx)  # None: this process's readers match its writers (DDS)
+        if bus is not None:
+            print("etv-run: nodes in this process talk without DDS (local bus)", file=sys.stderr)
         classes = _node_classes()
         params = node_parameters(scenario, gains)
         gated = any(n in remote for n in params)
@@ -297,13 +303,14 @@ def run_in_process(
             if reads is None:
                 raise ValueError("run_in_process with remote nodes needs reads")
             far_reads = _readers(reads, remote)
+            local_recorded = [] if bus is not None else [contract.DIAGNOSTICS]  # recorder here
             answer = _answer_topic(scenario)
             recorded = list(recorded_topics(lockstep))  # what the recorder reads from far nodes
             params = {
                 n: {
                     **v,
                     start_gate.PARAMETER: start_readers(
-                        reads, lockstep, answer, recorded if n in remote else [contract.DIAGNOSTICS]
+                        reads, lockstep, answer, recorded if n in remote else local_recorded
                     ),
                 }
                 for n, v in params.items()
@@ -353,8 +360,12 @@ def run_in_process(
                 answer_topic=_answer_topic(scenario),
             )
             executor.add_node(master)
+        local_pubs = [p for n in nodes + ([master] if master else []) for p in n.publishers]
+        if bus is not None:  # to this process's subscribers without DDS
+            for pub in local_pubs:
+                bus.attach(pub)
         # this process's publishers go to the bag straight from publish(), no DDS reader
-        recorder.tap(p for n in nodes + ([master] if master else []) for p in n.publishers)
+        recorder.tap(local_pubs, shared=bus is not None)
         nodes.append(recorder)
         recorder.start()
         go = start_gate.StartSignal(recorder) if gated else None
@@ -362,7 +373,8 @@ def run_in_process(
         deadline = time.monotonic() + START_TIMEOUT
         alive = (lambda: _check_alive(far)) if far else (lambda: None)
         if master is not None:
-            _wait_matched(executor, nodes + [master], deadline)
+            if bus is None:  # on the bus, nothing here needs matching
+                _wait_matched(executor, nodes + [master], deadline)
             if far:
                 _wait_remote(
                     executor,
@@ -382,7 +394,8 @@ def run_in_process(
                 executor, master, show, alive, guard=guard, explain=lambda: _intruders(nodes)
             )
         else:
-            _wait_matched(executor, nodes, deadline)
+            if bus is None:
+                _wait_matched(executor, nodes, deadline)
             if far:
                 _wait_remote(executor, nodes, None, recorder, scenario, far_reads, deadline, far)
                 _wait_reported(executor, go, len(params), deadline, far)
@@ -481,13 +494,17 @@ def _wait_remote(executor, local_nodes, master, recorder, scenario, reads, deadl
     """Spin until the far process's nodes are up: the recorder matched to every producer,
     each topic they read (``reads``: topic -> readers there) has a reader per far node, and
     (lockstep) /clock its subscription in every process."""
+    from etv_ros.local_bus import LocalBus
+
     local = Counter(sub.topic_name for node in local_nodes for sub in node.subscriptions)
     produced = _produced_topics(scenario)
 
     def ready() -> bool:
-        # /clock: this process's dispatch, the recorder's own (none if tapped), one per far process
+        # /clock: this process's dispatch (not matched on a bus), the recorder's own (none if
+        # tapped), one per far process
+        here = 0 if LocalBus.of(recorder.context) is not None else 1
         own = 0 if contract.CLOCK_TOPIC in recorder.tapped else 1
-        if master is not None and master.clock_subscribers() < 1 + own + len(procs):
+        if master is not None and master.clock_subscribers() < here + own + len(procs):
             return False
         if any(recorder.matched().get(t, 0) < 1 for t in produced):
             return False
@@ -567,10 +584,17 @@ def _drive_lockstep(
     is pending (e.g. that the node processes are alive), ``guard`` on every spin (it
     rate-limits itself), ``explain`` adds the likely cause to a stall. Returns the ticks
     answered."""
+    from rclpy.task import Future
+
     master.start()
     last, last_change = -1, time.monotonic()
     while not master.done:  # callbacks run in rclpy's C++ loop; back here every SPIN_SLICE
-        executor.spin_until_future_complete(master.finished, timeout_sec=SPIN_SLICE)
+        if master.paused:  # the ticks ran inline (etv_ros.local_bus) for a slice: let the
+            # executor serve what else came (other processes' messages, parameter requests)
+            executor.spin_until_future_complete(Future(), timeout_sec=PAUSE_SPIN)
+            master.resume()
+        else:
+            executor.spin_until_future_complete(master.yielded, timeout_sec=SPIN_SLICE)
         guard()
         if master.answered != last:
             last, last_change = master.answered, time.monotonic()
@@ -970,10 +994,14 @@ def run(
     progress: bool = True,
     namespace: str = "/",
     foxglove: str | None = None,
+    local_bus: bool = False,
 ) -> RunResult:
     """Run ``scenario`` and record it to ``out``; the Python face of ``etv-run``.
     ``namespace`` (e.g. ``/bank2``) moves the whole loop to ``/bank2/etv/...``;
-    ``foxglove``: ``[HOST:]PORT`` to serve the run live to Foxglove."""
+    ``foxglove``: ``[HOST:]PORT`` to serve the run live to Foxglove. ``local_bus``: the
+    nodes in this process talk to each other without DDS (:mod:`etv_ros.local_bus`; for
+    every later participant of the process too, so only where this is the first: the
+    ``etv-run`` command, a benchmark)."""
     from etv_core.contract import normalise_namespace
 
     namespace = normalise_namespace(namespace)
@@ -992,15 +1020,18 @@ def run(
         except ValueError as exc:
             raise type(exc)(f"scenario {scenario.name}: design: {exc}") from None
         from etv_bringup.preflight import check_nodes
+        from etv_ros.local_bus import ignoring_local_endpoints
 
-        reads = check_nodes(
-            scenario.name,
-            node_parameters(scenario, gains),
-            _node_classes(),
-            _to_ros_params,
-            mode == "lockstep",
-            domain_id,
-        )
+        # the process's first participant sets it for the process (etv_ros.local_bus)
+        with ignoring_local_endpoints() if local_bus else contextlib.nullcontext():
+            reads = check_nodes(
+                scenario.name,
+                node_parameters(scenario, gains),
+                _node_classes(),
+                _to_ros_params,
+                mode == "lockstep",
+                domain_id,
+            )
     except BaseException:
         if created:
             import shutil
@@ -1061,6 +1092,7 @@ def main(argv: list[str] | None = None) -> int:
             progress=not opts.quiet,
             namespace=opts.namespace,
             foxglove=opts.foxglove,
+            local_bus=True,
         )
     except KeyboardInterrupt:
         print("\netv-run: interrupted; the bag holds what was recorded until then", file=sys.stderr)

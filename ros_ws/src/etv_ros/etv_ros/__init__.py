@@ -9,6 +9,7 @@ Modules:
 * ``domains``: Runs that cannot cross: reserve a free domain id, and look for foreign publishers.
 * ``entry``: Entry-point plumbing shared by every node: the Jazzy init/spin/shutdown pattern.
 * ``env``: The one place that prepares the process environment for ROS 2.
+* ``local_bus``: Same-process delivery of the loop's topics, beside DDS (etv-run's own process).
 * ``loop``: The tick loop every node runs: a wall-clock timer or the lockstep /clock.
 * ``message_info``: Subscription callbacks that receive the message info (sequence numbers, time
   stamps).
@@ -31,6 +32,7 @@ __all__ = [
     "domains",
     "entry",
     "env",
+    "local_bus",
     "loop",
     "message_info",
     "node_gains",

@@ -77,6 +77,7 @@ class ClockDispatch:
         self._sub = None
         self.ns = None  # time of the latest /clock message [ns]
         self.messages = 0
+        self._on_bus = False
 
     @property
     def members(self) -> int:
@@ -97,6 +98,12 @@ class ClockDispatch:
         self._sub = node.create_subscription(
             Clock, contract.CLOCK_TOPIC, self._on_clock, clock_qos(), raw=True
         )
+        from etv_ros.local_bus import LocalBus
+
+        bus = LocalBus.of(node.context)  # a clock master in this process: without DDS
+        if bus is not None and not self._on_bus:
+            self._on_bus = True
+            bus.subscribe(self._sub.topic_name, lambda data, _info: self._on_clock(data))
 
     def _prune(self) -> None:
         self._members = [m for m in self._members if _alive(m[0])]

@@ -4,6 +4,12 @@ Tick ``k + 1`` is published only when the controller's command of tick ``k``
 has arrived: the controller fires last in a tick (it needs the observer's
 estimate, which needs the plant's angle, and the reference), so its command
 means every node has answered tick ``k``.
+
+With every node in its process on a :class:`etv_ros.local_bus.LocalBus`, a tick's
+messages and the next ``/clock`` run inline, one after the other: the master then
+pauses every :data:`SLICE` of wall time (:attr:`ClockMaster.paused`,
+:attr:`ClockMaster.yielded` done) so that its driver can check on the run, and goes on
+with :meth:`ClockMaster.resume`.
 """
 
 from __future__ import annotations
@@ -19,6 +25,7 @@ from std_msgs.msg import Float64
 from etv_core import contract
 from etv_ros.qos import clock_qos, topic_qos
 
+SLICE = 0.1  # [s] wall clock between the master's pauses
 _CLOCK = struct.Struct("<4siI")  # CDR header (little endian), builtin_interfaces/Time
 
 
@@ -53,10 +60,19 @@ class ClockMaster(Node):
         self.started_wall: float | None = None
         self.finished = Future()
         """Done once every tick is answered (``executor.spin_until_future_complete`` on it)."""
+        self.paused = False
+        self.yielded = Future()
+        """Done when the master pauses (or is finished): spin until it, then :meth:`resume`."""
+        self._slice_end = 0.0
         self._pub = self.create_publisher(Clock, contract.CLOCK_TOPIC, clock_qos())
         self._sub = self.create_subscription(
             Float64, contract.relative(answer_topic), self._on_answer, topic_qos(), raw=True
         )
+        from etv_ros.local_bus import LocalBus
+
+        bus = LocalBus.of(self.context)
+        if bus is not None:
+            bus.subscribe(self._sub.topic_name, lambda data, _info: self._on_answer(data))
 
     @property
     def done(self) -> bool:
@@ -72,17 +88,33 @@ class ClockMaster(Node):
     def start(self) -> None:
         """Publish tick 0."""
         self.started_wall = time.monotonic()
+        self._slice_end = self.started_wall + SLICE
+        self._publish_next()
+
+    def resume(self) -> None:
+        """Go on after a pause: publish the next tick."""
+        if not self.paused:
+            return
+        self.paused, self.yielded = False, Future()
+        self._slice_end = time.monotonic() + SLICE
         self._publish_next()
 
     def _publish_next(self) -> None:
         if self.published >= self.ticks:
             return
-        self._pub.publish(clock_cdr(round(self.published * self.period * 1e9)))
-        self.published += 1
+        tick = self.published
+        self.published += 1  # first: on a LocalBus the tick may be answered inside publish()
+        self._pub.publish(clock_cdr(round(tick * self.period * 1e9)))
 
     def _on_answer(self, _data: bytes) -> None:
         self.answered += 1
-        if self.answered == self.published:
-            self._publish_next()
-        if self.answered >= self.ticks and not self.finished.done():
-            self.finished.set_result(self.answered)
+        if self.answered >= self.ticks:
+            if not self.finished.done():
+                self.finished.set_result(self.answered)
+                self.yielded.set_result(True)
+        elif self.answered == self.published:
+            if time.monotonic() < self._slice_end:
+                self._publish_next()
+            else:
+                self.paused = True
+                self.yielded.set_result(True)

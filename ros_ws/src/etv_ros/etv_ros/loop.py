@@ -155,12 +155,18 @@ class TickLoop:
         self._required = [(i.topic, i.lag) for i in self._inputs if i.required]
         self._specs = [(i.topic, i.lag, i.default, i.required) for i in self._inputs]
         self.timing: TickTiming | None = None
-        self._subs = [
-            node.create_subscription(
-                Float64, contract.relative(i.topic), self._make_cb(i.topic), topic_qos(), raw=True
+        from etv_ros.local_bus import LocalBus
+
+        bus = LocalBus.of(node.context)  # this process's publishers, delivered without DDS
+        self._subs = []
+        for i in self._inputs:
+            remote, local = self._make_cb(i.topic)
+            sub = node.create_subscription(
+                Float64, contract.relative(i.topic), remote, topic_qos(), raw=True
             )
-            for i in self._inputs
-        ]
+            self._subs.append(sub)
+            if bus is not None:
+                bus.subscribe(sub.topic_name, local)
         self._timer = None
         readers = ""
         if node.has_parameter(start_gate.PARAMETER):
@@ -206,6 +212,8 @@ class TickLoop:
         once.append(self._node.create_timer(delay, fire, clock=steady))
 
     def _make_cb(self, topic: str):
+        """The input's callbacks: for its DDS subscription, and ``(data, info)`` for the
+        process's :class:`etv_ros.local_bus.LocalBus`."""
         inp = next(i for i in self._inputs if i.topic == topic)
         lag = inp.lag
         received, extra, queue = self.received, self.extra, self._queues[topic]
@@ -225,13 +233,13 @@ class TickLoop:
 
         gate = inp.gate
         if gate is None:
-            return cb
+            return cb, lambda data, _info: cb(data)
 
         def gated(data: bytes, info: dict) -> None:
             if gate(info):
                 cb(data)
 
-        return with_info(gated)
+        return with_info(gated), gated
 
     def _on_timer(self) -> None:
         timing = self.timing

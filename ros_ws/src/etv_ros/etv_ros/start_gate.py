@@ -92,7 +92,18 @@ class StartGate:
         self.matched = True
         from std_msgs.msg import Float64
 
-        self._sub = self._node.create_subscription(Float64, START, self._on_start, start_qos())
+        sub = self._sub = self._node.create_subscription(
+            Float64, START, self._on_start, start_qos()
+        )
+        from etv_ros.local_bus import LocalBus
+        from etv_ros.wire import float64_value
+
+        bus = LocalBus.of(self._node.context)  # the run's go from this process
+        if bus is not None:
+            bus.subscribe(
+                sub.topic_name,
+                lambda data, _info: self._on_start(Float64(data=float64_value(data))),
+            )
 
     def _on_start(self, msg) -> None:
         if self.t0 is not None:
@@ -107,12 +118,18 @@ class StartSignal:
     def __init__(self, node):
         from std_msgs.msg import Float64
 
+        from etv_ros.local_bus import LocalBus
+
         self._msg = Float64
         self._pub = node.create_publisher(Float64, START, start_qos())
+        self._bus = LocalBus.of(node.context)
+        if self._bus is not None:
+            self._bus.attach(self._pub)
 
     def reported(self) -> int:
         """Nodes whose publishers are matched (each subscribes :data:`START` then)."""
-        return self._pub.get_subscription_count()
+        local = 0 if self._bus is None else self._bus.subscribers(self._pub.topic_name)
+        return self._pub.get_subscription_count() + local
 
     def go(self, lead: float) -> float:
         """Publish tick 0 at ``lead`` seconds from now; returns it [s, system clock]."""

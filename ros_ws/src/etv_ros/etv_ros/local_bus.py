@@ -1,0 +1,157 @@
+"""Same-process delivery of the loop's topics, beside DDS (``etv-run``'s own process).
+
+Fast DDS hands a publish to a reader of the same process through its whole delivery
+path and the executor (13 deliveries a lockstep tick with every node in one process,
+about 100 us of its 240). With the participant property
+``fastdds.ignore_local_endpoints`` a process's readers match only *other* processes'
+writers. Fast DDS reads it from an XML profile once per process, at the first
+participant (:func:`ignoring_local_endpoints` points ``FASTRTPS_DEFAULT_PROFILES_FILE``
+at one for that moment). A :class:`LocalBus` (one per context, :meth:`LocalBus.install`,
+only where the property is in effect) then hands each publish of the process's attached
+publishers to the process's own subscribers directly:
+
+* every publish still goes out through DDS, so other processes (a second ``etv-run``
+  process, ``ros2 topic echo``, Foxglove, an intruder's plant) see the same messages;
+* a local subscriber gets the bytes with the message info DDS gives
+  (``publication_sequence_number``: each publisher counts its publishes from 1, as its
+  DDS writer does), so :class:`etv_ros.authority.CommandAuthority` judges a local
+  publisher like a remote one, and other processes' messages still come through DDS;
+* deliveries are queued and run one after another by the first publish of a chain
+  (a lockstep tick runs inline, without recursion and without the executor).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+import time
+from collections import deque
+from collections.abc import Callable, Iterator
+
+from etv_ros.authority import SEQUENCE
+
+PROFILES_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"
+PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
+<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <profiles>
+    <participant profile_name="etv_ignore_local_endpoints" is_default_profile="true">
+      <rtps>
+        <propertiesPolicy>
+          <properties>
+            <property>
+              <name>fastdds.ignore_local_endpoints</name>
+              <value>true</value>
+            </property>
+          </properties>
+        </propertiesPolicy>
+      </rtps>
+    </participant>
+  </profiles>
+</dds>
+"""
+_ATTRIBUTE = "_etv_local_bus"
+_PROBE_TOPIC = "_etv_local_bus_probe"
+
+Deliver = Callable[[bytes, dict], None]
+
+
+@contextlib.contextmanager
+def ignoring_local_endpoints() -> Iterator[None]:
+    """Participants created inside (the first of the process: Fast DDS loads its profiles
+    once) ignore their own endpoints. A profiles file the user set wins; the variable is
+    not left to child processes."""
+    if PROFILES_ENV in os.environ:
+        yield
+        return
+    fd, path = tempfile.mkstemp(prefix="etv-fastdds-", suffix=".xml")
+    with os.fdopen(fd, "w") as f:
+        f.write(PROFILE)
+    os.environ[PROFILES_ENV] = path
+    try:
+        yield
+    finally:
+        os.environ.pop(PROFILES_ENV, None)
+        os.unlink(path)
+
+
+def local_endpoints_ignored(context) -> bool:
+    """Whether ``context``'s participant ignores its own endpoints (a local reader of a
+    local writer does not match: the match is immediate otherwise)."""
+    import rclpy
+    from std_msgs.msg import Float64
+
+    node = rclpy.create_node("etv_local_bus_probe", context=context)
+    try:
+        pub = node.create_publisher(Float64, _PROBE_TOPIC, 1)
+        node.create_subscription(Float64, _PROBE_TOPIC, lambda _m: None, 1)
+        return pub.get_subscription_count() == 0
+    finally:
+        node.destroy_node()
+
+
+class LocalBus:
+    """The local subscribers of one context, by resolved topic name."""
+
+    @classmethod
+    def of(cls, context) -> LocalBus | None:
+        """The bus of ``context``, if one is installed."""
+        return getattr(context, _ATTRIBUTE, None)
+
+    @classmethod
+    def install(cls, context) -> LocalBus | None:
+        """Install a bus on ``context`` if its participant ignores local endpoints (else
+        DDS delivers locally and a bus would deliver twice): None then."""
+        bus = cls.of(context)
+        if bus is None and local_endpoints_ignored(context):
+            bus = cls()
+            setattr(context, _ATTRIBUTE, bus)
+        return bus
+
+    def __init__(self):
+        self._subscribers: dict[str, list[Deliver]] = {}
+        self._pending: deque = deque()
+        self._draining = False
+        self.delivered = 0
+
+    def subscribers(self, topic: str) -> int:
+        """Local subscribers of ``topic`` (resolved name)."""
+        return len(self._subscribers.get(topic, ()))
+
+    def subscribe(self, topic: str, deliver: Deliver) -> None:
+        """``deliver(data, info)`` for every publish on ``topic`` (resolved name) here."""
+        self._subscribers.setdefault(topic, []).append(deliver)
+
+    def attach(self, publisher) -> None:
+        """Let ``publisher.publish`` also deliver to this process's subscribers."""
+        from rclpy.serialization import serialize_message
+
+        subscribers = self._subscribers.setdefault(publisher.topic_name, [])
+        handle, pending, count = publisher.handle, self._pending, [0]
+        wall = time.time_ns
+
+        def publish(msg) -> None:
+            data = msg if isinstance(msg, bytes) else serialize_message(msg)
+            with handle:
+                handle.publish_raw(data)
+            count[0] += 1
+            if subscribers:
+                now = wall()
+                info = {SEQUENCE: count[0], "source_timestamp": now, "received_timestamp": now}
+                for deliver in subscribers:
+                    pending.append((deliver, data, info))
+                if not self._draining:
+                    self._drain()
+
+        publisher.publish = publish
+
+    def _drain(self) -> None:
+        self._draining = True
+        pending = self._pending
+        try:
+            while pending:
+                deliver, data, info = pending.popleft()
+                deliver(data, info)
+                self.delivered += 1
+        finally:
+            self._draining = False
