@@ -10,10 +10,11 @@ run is measured against, in the same run; for ``two`` and ``many`` also a ring o
 crosses in that layout, no work), the bound of that layout. Prints the speeds, their
 ratios, and whether the goals are met (one: >= 5 x real time; two: >= 3 x; many: >=
 60 % of the 4-process ring). Wall time counts from the first tick to the last
-answer (start-up and discovery excluded). Beside the wall-clock speed, the CPU time
-of the process over the same span (every thread: nodes, recorder) per tick, and the
-speed that CPU time alone would allow (what an unloaded core would give): on a
-shared machine the wall-clock figure also counts the time other work held the CPU.
+answer (start-up and discovery excluded). As the ``etv-run`` command does, the nodes in
+the benchmark's process talk without DDS (:mod:`etv_ros.local_bus`). Beside the
+wall-clock speed, the CPU time of the process over the same span (every thread: nodes,
+recorder) per tick, and the speed that CPU time alone would allow (what an unloaded core
+would give): on a shared machine the wall-clock figure also counts the time other work held the CPU.
 
 Run: .venv/bin/python benchmarks/bench_lockstep.py [--duration 10] [--repeats 3]
      [--processes one|two|many|all] [--ring-rounds 5000]
@@ -78,6 +79,7 @@ def main(argv=None) -> int:
                     tmp / f"{layout}-{i}",
                     domain_id=args.domain_id,
                     progress=False,
+                    local_bus=True,  # as the etv-run command: in-process topics without DDS
                 )
                 speeds[layout].append(result.speed)
                 cpu = ""

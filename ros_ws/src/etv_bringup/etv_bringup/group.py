@@ -3,7 +3,9 @@
 ``python -m etv_bringup.group --params DIR --nodes etv_observer etv_controller
 [--lockstep]`` builds each named node with the parameters of ``DIR/<node>.yaml`` (the
 files ``etv-run`` writes for the node processes), spins them together until SIGINT or
-SIGTERM and exits 0; a bad parameter or file is one line on stderr, exit code 2.
+SIGTERM and exits 0; a bad parameter or file is one line on stderr, exit code 2. The
+nodes talk to each other without DDS where Fast DDS lets the process ignore its own
+endpoints (:mod:`etv_ros.local_bus`).
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ def main(argv: list[str] | None = None) -> int:
 
     from etv_bringup.run import _node_classes, _to_ros_params, namespace_args
     from etv_ros.entry import make_executor, spin_while
+    from etv_ros.local_bus import LocalBus, ignoring_local_endpoints
 
     stop = []
     signal.signal(signal.SIGINT, lambda *_: stop.append(1))
@@ -49,6 +52,8 @@ def main(argv: list[str] | None = None) -> int:
     nodes, executor = [], None
     try:
         classes = _node_classes()
+        with ignoring_local_endpoints():  # the process's first participant: the probe's
+            bus = LocalBus.install(ctx)
         for name in opts.nodes:
             if name not in classes:
                 raise ValueError(f"no node {name!r} (one of {', '.join(classes)})")
@@ -59,6 +64,10 @@ def main(argv: list[str] | None = None) -> int:
                     context=ctx, lockstep=opts.lockstep, parameter_overrides=_to_ros_params(values)
                 )
             )
+        if bus is not None:
+            for node in nodes:
+                for pub in node.publishers:
+                    bus.attach(pub)
         executor = make_executor(ctx)
         for node in nodes:
             executor.add_node(node)

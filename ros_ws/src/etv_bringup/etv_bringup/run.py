@@ -303,15 +303,15 @@ def run_in_process(
             if reads is None:
                 raise ValueError("run_in_process with remote nodes needs reads")
             far_reads = _readers(reads, remote)
-            local_recorded = [] if bus is not None else [contract.DIAGNOSTICS]  # recorder here
             answer = _answer_topic(scenario)
             recorded = list(recorded_topics(lockstep))  # what the recorder reads from far nodes
+            here = [n for n in params if n not in remote]
             params = {
                 n: {
                     **v,
-                    start_gate.PARAMETER: start_readers(
-                        reads, lockstep, answer, recorded if n in remote else local_recorded
-                    ),
+                    start_gate.PARAMETER: start_readers(reads, remote, lockstep, answer, recorded)
+                    if n in remote
+                    else start_readers(reads, here, lockstep, None, []),
                 }
                 for n, v in params.items()
             }
@@ -468,12 +468,15 @@ def _readers(reads: dict[str, tuple[str, ...]], names) -> Counter:
     return Counter(t for n, topics in reads.items() if n in names for t in topics)
 
 
-def start_readers(reads, lockstep: bool, answer: str, recorded) -> str:
-    """A node's ``start_readers`` (:mod:`etv_ros.start_gate`): the readers of every topic in
-    the run: the nodes' (``reads``), the clock master's of ``answer`` (lockstep) and the
-    recorder's of the topics in ``recorded`` (those it reads through DDS from this node)."""
-    counts = _readers(reads, reads)
-    if lockstep:
+def start_readers(reads, here, lockstep: bool, answer: str | None, recorded) -> str:
+    """The ``start_readers`` (:mod:`etv_ros.start_gate`) of the nodes in a process with the
+    nodes ``here``: the readers in other processes of every topic: the other nodes'
+    (``reads``), the clock master's of ``answer`` (lockstep; None: the master is here) and
+    the recorder's of the topics in ``recorded`` (empty: the recorder is here). Readers in
+    the same process are left out: they match at once, or not at all on a
+    :class:`etv_ros.local_bus.LocalBus`."""
+    counts = _readers(reads, [n for n in reads if n not in here])
+    if lockstep and answer is not None:
         counts[answer] += 1
     counts.update(recorded)
     return start_gate.format_readers({contract.relative(t): n for t, n in counts.items()})
@@ -671,14 +674,12 @@ def run_processes(
         mode = ["-p", f"lockstep:={'true' if lockstep else 'false'}"]
         if reads is None:
             raise ValueError("run_processes needs reads")
-        gate = start_readers(
-            reads, lockstep, _answer_topic(scenario), list(recorded_topics(lockstep))
-        )
+        answer, recorded = _answer_topic(scenario), list(recorded_topics(lockstep))
         n_nodes = len(reads)
         for name, values in node_parameters(scenario, gains).items():
             path = param_dir / f"{name}.yaml"
             clean = {k: list(v) if isinstance(v, tuple) else v for k, v in values.items()}
-            clean[start_gate.PARAMETER] = gate
+            clean[start_gate.PARAMETER] = start_readers(reads, [name], lockstep, answer, recorded)
             path.write_text(yaml.safe_dump({name: {"ros__parameters": clean}}))
             procs.append(
                 subprocess.Popen(
