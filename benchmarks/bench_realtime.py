@@ -153,8 +153,14 @@ def main(argv=None) -> int:
 
     run_module._drain = counting_drain
     try:
-        result = run(
-            scenario, "realtime", args.processes, out, domain_id=args.domain_id, progress=False
+        result = run(  # in-process topics without DDS, as the etv-run command
+            scenario,
+            "realtime",
+            args.processes,
+            out,
+            domain_id=args.domain_id,
+            progress=False,
+            local_bus=True,
         )
         bag = read_bag(result.bag)
     finally:

@@ -10,8 +10,11 @@ at one for that moment). A :class:`LocalBus` (one per context, :meth:`LocalBus.i
 only where the property is in effect) then hands each publish of the process's attached
 publishers to the process's own subscribers directly:
 
-* every publish still goes out through DDS, so other processes (a second ``etv-run``
-  process, ``ros2 topic echo``, Foxglove, an intruder's plant) see the same messages;
+* a publish still goes out through DDS while another process reads the topic (a second
+  ``etv-run`` process, ``ros2 topic echo``, Foxglove, an intruder's plant): the writer's
+  matched readers, which are then only other processes', are looked at every
+  :data:`LOOK_EVERY` publishes (a reader that joins meanwhile starts up to that many
+  messages later; with no reader a publish skips DDS, 1.2 us);
 * a local subscriber gets the bytes with the message info DDS gives
   (``publication_sequence_number``: each publisher counts its publishes from 1, as its
   DDS writer does), so :class:`etv_ros.authority.CommandAuthority` judges a local
@@ -50,6 +53,7 @@ PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
   </profiles>
 </dds>
 """
+LOOK_EVERY = 100  # publishes between looks at a publisher's matched readers (other processes')
 _ATTRIBUTE = "_etv_local_bus"
 _PROBE_TOPIC = "_etv_local_bus_probe"
 
@@ -128,12 +132,18 @@ class LocalBus:
 
         subscribers = self._subscribers.setdefault(publisher.topic_name, [])
         handle, pending, count = publisher.handle, self._pending, [0]
+        remote = [0, 0]  # publishes until the next look; other processes' readers at the last
         wall = time.time_ns
 
         def publish(msg) -> None:
             data = msg if isinstance(msg, bytes) else serialize_message(msg)
-            with handle:
-                handle.publish_raw(data)
+            if remote[0] <= 0:
+                with handle:
+                    remote[:] = LOOK_EVERY, handle.get_subscription_count()
+            remote[0] -= 1
+            if remote[1]:
+                with handle:
+                    handle.publish_raw(data)
             count[0] += 1
             if subscribers:
                 now = wall()
