@@ -1,0 +1,110 @@
+"""etv_ros.local_bus in a process of its own (Fast DDS reads the profile that makes a
+process ignore its own endpoints once, at its first participant): local delivery without
+an executor, other participants still served through DDS, the command authority still
+telling the owner's messages from a local intruder's."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+from conftest import next_domain_id
+
+from etv_ros.local_bus import LOOK_EVERY
+
+SCRIPT = r"""
+import json, sys, time
+from etv_ros.env import prepare_ros_env
+prepare_ros_env()
+import rclpy
+from rclpy.context import Context
+from std_msgs.msg import Float64
+from etv_core import contract
+from etv_ros.authority import CommandAuthority
+from etv_ros.entry import make_executor
+from etv_ros.local_bus import LocalBus, ignoring_local_endpoints
+from etv_ros.loop import Input, TickLoop
+from etv_ros.qos import topic_qos
+from etv_ros.wire import publish_float
+
+domain = int(sys.argv[1])
+with ignoring_local_endpoints():
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    bus = LocalBus.install(ctx)
+out = {"bus": bus is not None}
+topic = contract.relative(contract.VOLTAGE)
+listener = rclpy.create_node("listener", context=ctx)
+authority = CommandAuthority(listener, contract.VOLTAGE)
+loop = TickLoop(listener, lambda t, v: None, [Input(contract.VOLTAGE, gate=authority.accept)],
+                0.001, lockstep=False)
+talker = rclpy.create_node("talker", context=ctx)
+pub = talker.create_publisher(Float64, topic, topic_qos())
+bus.attach(pub)
+for i in range(5):
+    publish_float(pub, float(i))
+out["local_received"] = loop.received[contract.VOLTAGE]  # no executor has spun
+out["local_latest"] = loop._latest[contract.VOLTAGE]
+out["local_matched"] = pub.get_subscription_count()  # the listener is not a DDS match
+
+other = Context()  # another participant: what another process would be
+rclpy.init(context=other, domain_id=domain)
+remote = rclpy.create_node("remote", context=other)
+got = []
+remote.create_subscription(Float64, topic, lambda m: got.append(m.data), topic_qos())
+executor = make_executor(other)
+executor.add_node(remote)
+end = time.monotonic() + 10
+while pub.get_subscription_count() < 1 and time.monotonic() < end:
+    executor.spin_once(timeout_sec=0.01)
+for i in range(300):
+    publish_float(pub, 100.0 + i)
+end = time.monotonic() + 10
+while (not got or got[-1] != 399.0) and time.monotonic() < end:
+    executor.spin_once(timeout_sec=0.01)
+out["remote_received"] = len(got)
+out["remote_last"] = got[-1] if got else None
+out["remote_first"] = got[0] if got else None
+
+intruder = rclpy.create_node("intruder", context=ctx)
+bad = intruder.create_publisher(Float64, topic, topic_qos())
+bus.attach(bad)
+before = loop.received[contract.VOLTAGE]
+for i in range(3):
+    publish_float(bad, -1.0)
+publish_float(pub, 7.0)
+out["after_intruder"] = loop.received[contract.VOLTAGE] - before
+out["rejected"] = authority.rejected
+out["latest"] = loop._latest[contract.VOLTAGE]
+print(json.dumps(out))
+executor.shutdown()
+for n in (listener, talker, intruder, remote):
+    n.destroy_node()
+rclpy.try_shutdown(context=ctx)
+rclpy.try_shutdown(context=other)
+"""
+
+
+def test_local_bus_delivers_in_process_and_keeps_dds_and_the_authority(tmp_path):
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    env.pop("FASTRTPS_DEFAULT_PROFILES_FILE", None)
+    proc = subprocess.run(
+        [sys.executable, "-c", SCRIPT, str(next_domain_id())],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert out["bus"]
+    assert out["local_received"] == 5 and out["local_latest"] == 4.0  # inline, no executor
+    assert out["local_matched"] == 0  # the local reader is not a DDS match: no duplicates
+    # DDS still serves another participant: from the first look after it matched (at most
+    # LOOK_EVERY publishes late) every message, in order
+    assert out["remote_last"] == 399.0 and out["remote_first"] <= 100.0 + LOOK_EVERY
+    assert out["remote_received"] == 400 - out["remote_first"]
+    assert out["after_intruder"] == 1 and out["rejected"] == 3  # the intruder's dropped
+    assert out["latest"] == 7.0  # the owner's command followed
