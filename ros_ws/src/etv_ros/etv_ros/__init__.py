@@ -20,6 +20,7 @@ Modules:
   FILE).
 * ``qos``: The rclpy QoS profiles of the contract (etv_core.contract.QOS).
 * ``start_gate``: The common start of a run spread over processes (etv-run --processes two|many).
+* ``timer_dispatch``: One realtime timer per process for the nodes on its LocalBus.
 * ``timing``: Timer jitter, deadline misses and step cost of a realtime loop, in constant memory.
 * ``wire``: std_msgs/Float64 as the bytes on the wire, for the 1 kHz publishes and inputs.
 """
@@ -40,6 +41,7 @@ __all__ = [
     "params_file",
     "qos",
     "start_gate",
+    "timer_dispatch",
     "timing",
     "wire",
 ]

@@ -184,11 +184,19 @@ class TickLoop:
 
     def _start_timer(self) -> None:
         """The realtime timer, on the steady clock: no jumps of the system clock in the
-        schedule."""
-        from rclpy.clock import Clock, ClockType
+        schedule; on a :class:`etv_ros.local_bus.LocalBus`, the process's shared one
+        (:class:`etv_ros.timer_dispatch.TimerDispatch`)."""
+        from etv_ros.local_bus import LocalBus
 
-        steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._timer = self._node.create_timer(self.period, self._on_timer, clock=steady)
+        if LocalBus.of(self._node.context) is not None:
+            from etv_ros.timer_dispatch import TimerDispatch
+
+            self._timer = TimerDispatch.join(self._node, self.period, self._on_timer)
+        else:
+            from rclpy.clock import Clock, ClockType
+
+            steady = Clock(clock_type=ClockType.STEADY_TIME)
+            self._timer = self._node.create_timer(self.period, self._on_timer, clock=steady)
         self.timing = TickTiming(self.period, timer_next_release(self._timer))
 
     def _start_timer_at(self, t0: float) -> None:
