@@ -318,7 +318,7 @@ def run_in_process(
         far = (
             [
                 _start_group(
-                    sorted(n for n in params if n in remote),
+                    [n for n in params if n in remote],  # the observer before the controller
                     params,
                     out,
                     lockstep,
