@@ -18,6 +18,7 @@ metrics, 2: the run could not be done, 130: interrupted. The summary's
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import json
 import os
@@ -36,6 +37,7 @@ from etv_bringup.scenario import Scenario, describe_scenarios, load_scenario
 from etv_core import contract
 from etv_core.cli_exit import quiet_on_closed_pipe, stop_on_sigterm
 from etv_core.text import plain
+from etv_ros import start_gate
 from etv_ros.env import prepare_ros_env
 
 ENTRY_POINTS = {
@@ -52,10 +54,12 @@ _OUTPUT = {
 START_TIMEOUT = 30.0  # [s] for discovery of every node
 STALL_TIMEOUT = 10.0  # [s] a lockstep tick that takes longer aborts the run
 SPIN_SLICE = 0.25  # [s] the lockstep drive loop checks progress and the processes this often
+PAUSE_SPIN = 0.001  # [s] the executor's turn at each pause of an inline lockstep (1 % of a slice)
 MAX_DURATION = 3600.0  # [s] simulated; about 3.6 GB of bag at 1 kHz
 BYTES_PER_MESSAGE = 62  # measured: a 3 s realtime bag held 33962 messages in 2.10 MB
 GUARD_SETTLE = 0.2  # [s] discovery window before tick 0 for another run's publishers
 GUARD_PERIOD = 0.1  # [s] the domain is checked for foreign publishers this often
+START_LEAD = 0.1  # [s] realtime, two and many: tick 0 this long after the go (every process has it)
 
 
 class RunError(RuntimeError):
@@ -267,10 +271,13 @@ def run_in_process(
     namespace: str = "/",
     live: tuple[str, int] | None = None,
     remote: tuple[str, ...] = (),
+    reads: dict[str, tuple[str, ...]] | None = None,
 ) -> RunResult:
     """All nodes in one process and one executor; the nodes named in ``remote`` (``--processes
     two``: :data:`TWO_REMOTE`) in a second process (:mod:`etv_bringup.group`); ``live``:
-    serve Foxglove on (host, port)."""
+    serve Foxglove on (host, port). ``reads``: the topics each node subscribes (from
+    :func:`etv_bringup.preflight.check_nodes`), needed with ``remote``: every node then
+    waits for its readers and the common start (:mod:`etv_ros.start_gate`)."""
     import rclpy
     from rclpy.context import Context
     from rclpy.task import Future
@@ -278,18 +285,40 @@ def run_in_process(
     from etv_bag.recorder_node import LOCKSTEP_POLL_PERIOD, POLL_PERIOD, Recorder
     from etv_ros.clock_master import ClockMaster
     from etv_ros.entry import make_executor
+    from etv_ros.local_bus import LocalBus
 
     ctx = Context()
     _init(ctx, domain_id, namespace_args(namespace, lockstep))
     nodes, far = [], []
     executor = master = None
     try:
+        bus = LocalBus.install(ctx)  # None: this process's readers match its writers (DDS)
+        if bus is not None:
+            print("etv-run: nodes in this process talk without DDS (local bus)", file=sys.stderr)
         classes = _node_classes()
         params = node_parameters(scenario, gains)
+        gated = any(n in remote for n in params)
+        far_reads: Counter = Counter()  # topic -> readers in the far process
+        if gated:
+            if reads is None:
+                raise ValueError("run_in_process with remote nodes needs reads")
+            far_reads = _readers(reads, remote)
+            answer = _answer_topic(scenario)
+            recorded = list(recorded_topics(lockstep))  # what the recorder reads from far nodes
+            here = [n for n in params if n not in remote]
+            params = {
+                n: {
+                    **v,
+                    start_gate.PARAMETER: start_readers(reads, remote, lockstep, answer, recorded)
+                    if n in remote
+                    else start_readers(reads, here, lockstep, None, []),
+                }
+                for n, v in params.items()
+            }
         far = (
             [
                 _start_group(
-                    sorted(n for n in params if n in remote),
+                    [n for n in params if n in remote],  # the observer before the controller
                     params,
                     out,
                     lockstep,
@@ -297,7 +326,7 @@ def run_in_process(
                     namespace,
                 )
             ]
-            if any(n in remote for n in params)
+            if gated
             else []
         )
         for name, values in params.items():
@@ -331,19 +360,33 @@ def run_in_process(
                 answer_topic=_answer_topic(scenario),
             )
             executor.add_node(master)
+        local_pubs = [p for n in nodes + ([master] if master else []) for p in n.publishers]
+        if bus is not None:  # to this process's subscribers without DDS
+            for pub in local_pubs:
+                bus.attach(pub)
         # this process's publishers go to the bag straight from publish(), no DDS reader
-        recorder.tap(p for n in nodes + ([master] if master else []) for p in n.publishers)
+        recorder.tap(local_pubs, shared=bus is not None)
         nodes.append(recorder)
         recorder.start()
+        go = start_gate.StartSignal(recorder) if gated else None
         show = _Progress(scenario.duration, progress)
         deadline = time.monotonic() + START_TIMEOUT
         alive = (lambda: _check_alive(far)) if far else (lambda: None)
         if master is not None:
-            _wait_matched(executor, nodes + [master], deadline)
+            if bus is None:  # on the bus, nothing here needs matching
+                _wait_matched(executor, nodes + [master], deadline)
             if far:
                 _wait_remote(
-                    executor, nodes + [master], master, recorder, scenario, remote, deadline, far
+                    executor,
+                    nodes + [master],
+                    master,
+                    recorder,
+                    scenario,
+                    far_reads,
+                    deadline,
+                    far,
                 )
+                _wait_reported(executor, go, len(params), deadline, far)
             guard = _DomainGuard(master, scenario, domain_id, recorder)
             guard.settle(executor)
             t0, cpu0 = time.monotonic(), time.process_time()
@@ -351,12 +394,17 @@ def run_in_process(
                 executor, master, show, alive, guard=guard, explain=lambda: _intruders(nodes)
             )
         else:
-            _wait_matched(executor, nodes, deadline)
+            if bus is None:
+                _wait_matched(executor, nodes, deadline)
             if far:
-                _wait_remote(executor, nodes, None, recorder, scenario, remote, deadline, far)
+                _wait_remote(executor, nodes, None, recorder, scenario, far_reads, deadline, far)
+                _wait_reported(executor, go, len(params), deadline, far)
             guard = _DomainGuard(recorder, scenario, domain_id, recorder)
             guard.settle(executor)
             t0, cpu0 = time.monotonic(), time.process_time()
+            if go is not None:  # every node's tick 0 at once, START_LEAD from now
+                go.go(START_LEAD)
+                t0 += START_LEAD
             end, never = t0 + scenario.duration, Future()
             while (left := end - time.monotonic()) > 0:
                 executor.spin_until_future_complete(never, timeout_sec=min(SPIN_SLICE, left))
@@ -401,21 +449,6 @@ TWO_REMOTE = ("etv_observer", "etv_controller")
 the clock master in this one. A lockstep tick then crosses the process boundary twice (the
 angle out, the command back)."""
 
-_READS = {
-    "etv_plant": lambda sc: ("/etv/voltage",),
-    "etv_reference": lambda sc: (),
-    "etv_observer": lambda sc: ("/etv/angle", "/etv/voltage"),
-    "etv_controller": lambda sc: (
-        ("/etv/estimate/angle", "/etv/estimate/velocity", "/etv/reference")
-        + (("/etv/angle",) if _controller_strategy(sc) == "pid" else ())
-    ),
-}
-"""Topics each node reads (what a far node must have matched before the first tick)."""
-
-
-def _controller_strategy(scenario: Scenario) -> str:
-    return str(scenario.sections.get("controller", {}).get("strategy", "tracking"))
-
 
 def _start_group(names, params, out: Path, lockstep: bool, domain_id: int, namespace: str):
     """Start ``names`` in one child process with their parameter files in ``out/params``."""
@@ -430,23 +463,51 @@ def _start_group(names, params, out: Path, lockstep: bool, domain_id: int, names
     return subprocess.Popen(cmd, env=dict(os.environ, ROS_DOMAIN_ID=str(domain_id)))
 
 
-def _readers(scenario: Scenario, names) -> Counter:
-    """Readers per topic among the scenario's nodes named in ``names``."""
-    return Counter(t for n in scenario.node_parameters() if n in names for t in _READS[n](scenario))
+def _readers(reads: dict[str, tuple[str, ...]], names) -> Counter:
+    """Readers per topic among the nodes named in ``names`` (``reads``: node -> topics)."""
+    return Counter(t for n, topics in reads.items() if n in names for t in topics)
 
 
-def _wait_remote(executor, local_nodes, master, recorder, scenario, remote, deadline, procs):
+def start_readers(reads, here, lockstep: bool, answer: str | None, recorded) -> str:
+    """The ``start_readers`` (:mod:`etv_ros.start_gate`) of the nodes in a process with the
+    nodes ``here``: the readers in other processes of every topic: the other nodes'
+    (``reads``), the clock master's of ``answer`` (lockstep; None: the master is here) and
+    the recorder's of the topics in ``recorded`` (empty: the recorder is here). Readers in
+    the same process are left out: they match at once, or not at all on a
+    :class:`etv_ros.local_bus.LocalBus`."""
+    counts = _readers(reads, [n for n in reads if n not in here])
+    if lockstep and answer is not None:
+        counts[answer] += 1
+    counts.update(recorded)
+    return start_gate.format_readers({contract.relative(t): n for t, n in counts.items()})
+
+
+def _wait_reported(executor, go, nodes: int, deadline: float, procs) -> None:
+    """Spin until ``nodes`` nodes have reported their publishers matched (``go``)."""
+    while go.reported() < nodes:
+        _check_alive(procs)
+        if time.monotonic() > deadline:
+            raise RunError(
+                f"discovery timed out: {go.reported()} of {nodes} nodes have their readers matched"
+            )
+        executor.spin_once(timeout_sec=0.02)
+
+
+def _wait_remote(executor, local_nodes, master, recorder, scenario, reads, deadline, procs):
     """Spin until the far process's nodes are up: the recorder matched to every producer,
-    each topic they read has a reader per far node, and (lockstep) /clock its subscription
-    in every process; then half a second for the far nodes to match each other."""
-    reads = _readers(scenario, remote)
+    each topic they read (``reads``: topic -> readers there) has a reader per far node, and
+    (lockstep) /clock its subscription in every process."""
+    from etv_ros.local_bus import LocalBus
+
     local = Counter(sub.topic_name for node in local_nodes for sub in node.subscriptions)
     produced = _produced_topics(scenario)
 
     def ready() -> bool:
-        # /clock: this process's dispatch, the recorder's own (none if tapped), one per far process
+        # /clock: this process's dispatch (not matched on a bus), the recorder's own (none if
+        # tapped), one per far process
+        here = 0 if LocalBus.of(recorder.context) is not None else 1
         own = 0 if contract.CLOCK_TOPIC in recorder.tapped else 1
-        if master is not None and master.clock_subscribers() < 1 + own + len(procs):
+        if master is not None and master.clock_subscribers() < here + own + len(procs):
             return False
         if any(recorder.matched().get(t, 0) < 1 for t in produced):
             return False
@@ -460,9 +521,6 @@ def _wait_remote(executor, local_nodes, master, recorder, scenario, remote, dead
         _check_alive(procs)
         if time.monotonic() > deadline:
             raise RunError("discovery timed out: the second process's nodes did not come up")
-        executor.spin_once(timeout_sec=0.05)
-    settle = time.monotonic() + 0.5
-    while time.monotonic() < settle:
         executor.spin_once(timeout_sec=0.05)
 
 
@@ -529,10 +587,17 @@ def _drive_lockstep(
     is pending (e.g. that the node processes are alive), ``guard`` on every spin (it
     rate-limits itself), ``explain`` adds the likely cause to a stall. Returns the ticks
     answered."""
+    from rclpy.task import Future
+
     master.start()
     last, last_change = -1, time.monotonic()
     while not master.done:  # callbacks run in rclpy's C++ loop; back here every SPIN_SLICE
-        executor.spin_until_future_complete(master.finished, timeout_sec=SPIN_SLICE)
+        if master.paused:  # the ticks ran inline (etv_ros.local_bus) for a slice: let the
+            # executor serve what else came (other processes' messages, parameter requests)
+            executor.spin_until_future_complete(Future(), timeout_sec=PAUSE_SPIN)
+            master.resume()
+        else:
+            executor.spin_until_future_complete(master.yielded, timeout_sec=SPIN_SLICE)
         guard()
         if master.answered != last:
             last, last_change = master.answered, time.monotonic()
@@ -585,9 +650,12 @@ def run_processes(
     progress: bool = True,
     namespace: str = "/",
     live: tuple[str, int] | None = None,
+    reads: dict[str, tuple[str, ...]] | None = None,
 ) -> RunResult:
     """Each node its own process; this process runs the clock master (lockstep); the
-    recorder process serves Foxglove on ``live`` = (host, port)."""
+    recorder process serves Foxglove on ``live`` = (host, port). ``reads``: the topics each
+    node subscribes (:func:`etv_bringup.preflight.check_nodes`): every node waits for its
+    readers and the common start (:mod:`etv_ros.start_gate`)."""
     import rclpy
     from rclpy.context import Context
 
@@ -604,9 +672,14 @@ def run_processes(
     executor = make_executor(ctx)
     try:
         mode = ["-p", f"lockstep:={'true' if lockstep else 'false'}"]
+        if reads is None:
+            raise ValueError("run_processes needs reads")
+        answer, recorded = _answer_topic(scenario), list(recorded_topics(lockstep))
+        n_nodes = len(reads)
         for name, values in node_parameters(scenario, gains).items():
             path = param_dir / f"{name}.yaml"
             clean = {k: list(v) if isinstance(v, tuple) else v for k, v in values.items()}
+            clean[start_gate.PARAMETER] = start_readers(reads, [name], lockstep, answer, recorded)
             path.write_text(yaml.safe_dump({name: {"ros__parameters": clean}}))
             procs.append(
                 subprocess.Popen(
@@ -630,7 +703,6 @@ def run_processes(
         recorder = subprocess.Popen(rec_cmd, env=env)
         procs.append(recorder)
         show = _Progress(scenario.duration, progress)
-        n_nodes = len(scenario.nodes)
         deadline = time.monotonic() + START_TIMEOUT
         if lockstep:
             master = ClockMaster(
@@ -640,13 +712,15 @@ def run_processes(
                 answer_topic=_answer_topic(scenario),
             )
             executor.add_node(master)
+            go = start_gate.StartSignal(master)
             # one /clock subscription per process (etv_ros.clock_dispatch; the recorder's own)
             matched = _RecorderMatched(master, [*_produced_topics(scenario), contract.CLOCK_TOPIC])
-            readers = _readers(scenario, scenario.node_parameters())  # + recorder, master
+            readers = _readers(reads, reads)  # + recorder, master
             readers.update({t: 1 for t in readers})
             readers[_answer_topic(scenario)] += 1
             while (
                 master.clock_subscribers() < n_nodes + 1
+                or go.reported() < n_nodes  # every node's publishers matched to their readers
                 or not matched.all
                 or any(
                     master.count_subscribers(contract.relative(t)) < n for t, n in readers.items()
@@ -656,11 +730,9 @@ def run_processes(
                 if time.monotonic() > deadline:
                     raise RunError(
                         "discovery timed out: not every node came up "
-                        f"(recorder unmatched on {matched.missing})"
+                        f"(recorder unmatched on {matched.missing}; {go.reported()} of "
+                        f"{n_nodes} nodes matched to their readers)"
                     )
-                executor.spin_once(timeout_sec=0.05)
-            settle = time.monotonic() + 1.0  # let the nodes match each other too
-            while time.monotonic() < settle:
                 executor.spin_once(timeout_sec=0.05)
             guard = _DomainGuard(master, scenario, domain_id)
             guard(force=True)
@@ -671,24 +743,28 @@ def run_processes(
         else:
             watcher = rclpy.create_node("etv_run_watch", context=ctx)
             executor.add_node(watcher)
+            go = start_gate.StartSignal(watcher)
             # every publisher up, and the recorder matched with every one it records
             matched = _RecorderMatched(watcher, _produced_topics(scenario))
             wanted = [contract.ANGLE] + [_OUTPUT[n] for n in scenario.nodes if n in _OUTPUT]
             wanted = [contract.relative(t) for t in wanted]
-            while not matched.all or not all(watcher.count_publishers(t) >= 1 for t in wanted):
+            while (
+                not matched.all
+                or go.reported() < n_nodes  # every node's publishers matched to their readers
+                or not all(watcher.count_publishers(t) >= 1 for t in wanted)
+            ):
                 _check_alive(procs)
                 if time.monotonic() > deadline:
                     raise RunError(
                         "discovery timed out: not every node came up "
-                        f"(recorder unmatched on {matched.missing})"
+                        f"(recorder unmatched on {matched.missing}; {go.reported()} of "
+                        f"{n_nodes} nodes matched to their readers)"
                     )
-                executor.spin_once(timeout_sec=0.05)
-            settle = time.monotonic() + 1.0  # let the nodes match each other too
-            while time.monotonic() < settle:
                 executor.spin_once(timeout_sec=0.05)
             guard = _DomainGuard(watcher, scenario, domain_id)
             guard(force=True)
-            t0 = time.monotonic()
+            go.go(START_LEAD)  # every node's tick 0 at once
+            t0 = time.monotonic() + START_LEAD
             while time.monotonic() - t0 < scenario.duration:
                 _check_alive(procs)
                 guard()
@@ -919,10 +995,14 @@ def run(
     progress: bool = True,
     namespace: str = "/",
     foxglove: str | None = None,
+    local_bus: bool = False,
 ) -> RunResult:
     """Run ``scenario`` and record it to ``out``; the Python face of ``etv-run``.
     ``namespace`` (e.g. ``/bank2``) moves the whole loop to ``/bank2/etv/...``;
-    ``foxglove``: ``[HOST:]PORT`` to serve the run live to Foxglove."""
+    ``foxglove``: ``[HOST:]PORT`` to serve the run live to Foxglove. ``local_bus``: the
+    nodes in this process talk to each other without DDS (:mod:`etv_ros.local_bus`; for
+    every later participant of the process too, so only where this is the first: the
+    ``etv-run`` command, a benchmark)."""
     from etv_core.contract import normalise_namespace
 
     namespace = normalise_namespace(namespace)
@@ -941,15 +1021,18 @@ def run(
         except ValueError as exc:
             raise type(exc)(f"scenario {scenario.name}: design: {exc}") from None
         from etv_bringup.preflight import check_nodes
+        from etv_ros.local_bus import ignoring_local_endpoints
 
-        check_nodes(
-            scenario.name,
-            node_parameters(scenario, gains),
-            _node_classes(),
-            _to_ros_params,
-            mode == "lockstep",
-            domain_id,
-        )
+        # the process's first participant sets it for the process (etv_ros.local_bus)
+        with ignoring_local_endpoints() if local_bus else contextlib.nullcontext():
+            reads = check_nodes(
+                scenario.name,
+                node_parameters(scenario, gains),
+                _node_classes(),
+                _to_ros_params,
+                mode == "lockstep",
+                domain_id,
+            )
     except BaseException:
         if created:
             import shutil
@@ -958,10 +1041,12 @@ def run(
         raise
     lockstep = mode == "lockstep"
     if processes == "many":
-        return run_processes(scenario, out, lockstep, domain_id, gains, progress, namespace, live)
+        return run_processes(
+            scenario, out, lockstep, domain_id, gains, progress, namespace, live, reads
+        )
     remote = TWO_REMOTE if processes == "two" else ()
     return run_in_process(
-        scenario, out, lockstep, domain_id, gains, progress, namespace, live, remote
+        scenario, out, lockstep, domain_id, gains, progress, namespace, live, remote, reads
     )
 
 
@@ -1008,6 +1093,7 @@ def main(argv: list[str] | None = None) -> int:
             progress=not opts.quiet,
             namespace=opts.namespace,
             foxglove=opts.foxglove,
+            local_bus=True,
         )
     except KeyboardInterrupt:
         print("\netv-run: interrupted; the bag holds what was recorded until then", file=sys.stderr)
