@@ -68,6 +68,14 @@ SPECS = {
     "gain_deadband": Spec(
         "T-S law: distance of the learned scale-down from 1 that is ignored", 0.0, 1.0
     ),
+    "eso_bandwidth": Spec(
+        "T-S law: triple pole of the torque-error observer [1/s], 0 = off", 0.0, 2000.0, True
+    ),
+    "eso_zone": Spec(
+        "T-S law: |y_d - x_hat_1| beyond which the observer's velocity is fed back [rad]",
+        0.0,
+        3.2,
+    ),
     "v_supply": Spec("command saturation [V]", 0.1, 100.0),
     "fallback_ticks": Spec("consecutive rejected ticks before the safe 0 V command", 1, 1000000),
     "pid_omega": Spec("strategy pid: triple closed-loop pole [rad/s]", 1.0, 2000.0, read_only=True),

@@ -20,6 +20,10 @@ Strategies:
   Feedback, feed-forward and friction compensation are scaled down by a ratio learned at
   holds when the body needs less voltage than the model (a stronger motor:
   :mod:`etv_controller.static_gain`).
+  Farther than ``eso_zone`` from the reference the velocity feedback and premise use
+  the velocity of an extended-state observer whose third state absorbs the lumped torque
+  error (:mod:`etv_controller.torque_observer`): the NUIO's drifts when the plant is off
+  design and brakes a knocked plate on a phantom velocity.
   See ``docs/CONTROL.md`` for the derivation from (12), (20) and (21).
 * ``paper``: the paper's law (20), ``u = -sum h_i (K_i x_hat + y_d)``, kept so
   users can see that it does not make the angle follow ``y_d``.
@@ -35,6 +39,7 @@ import numpy as np
 
 from etv_controller.reference_ff import ReferenceDerivatives
 from etv_controller.static_gain import StaticGain
+from etv_controller.torque_observer import TorqueObserver
 from etv_core.errors import ParameterError
 from etv_design.pid_design import DEFAULT_OMEGA
 
@@ -64,6 +69,8 @@ class ControllerConfig:
     fallback_ticks: int = 10  # consecutive rejected ticks before the safe 0 V command
     gain_rate: float = 0.8  # T-S law: step of the learned motor-gain ratio per hold, 0 = off
     gain_deadband: float = 0.05  # the learned ratio's distance from 1 ignored (friction scatter)
+    eso_bandwidth: float = 300.0  # T-S law: torque observer's triple pole [1/s], 0 = off
+    eso_zone: float = 0.01  # T-S law: |y_d - x_hat_1| beyond which its velocity is used [rad]
     pid_omega: float = DEFAULT_OMEGA  # strategy pid: triple closed-loop pole [rad/s] (pid_design)
 
     def __post_init__(self):
@@ -91,6 +98,8 @@ class ControllerConfig:
             "v_supply",
             "gain_rate",
             "gain_deadband",
+            "eso_bandwidth",
+            "eso_zone",
         ):
             v = getattr(self, name)
             if (
@@ -158,6 +167,11 @@ class PDCController:
         self._gain = StaticGain(config.gain_rate, config.gain_deadband)
         self._hold: tuple[float, bool] | None = None  # (static feed-forward, a hold to learn
         # from) of the last tick
+        self._eso = (
+            TorqueObserver.for_gains(gains, config.eso_bandwidth)
+            if config.eso_bandwidth > 0.0
+            else None
+        )
 
     def _gain_times(self, x1: float, x2: float, e1: float, e2: float) -> float:
         """``sum h_i(x) K_i e`` in plain floats (rules of weight 0 skipped)."""
@@ -167,6 +181,15 @@ class PDCController:
                 acc += w * (k1 * e1 + k2 * e2)
         return acc
 
+    def _preload(self, x1: float) -> float:
+        """``sum h_i(x1 - x10, 0) f_i,2``: the preload where the plate is (at zero velocity the
+        friction offsets cancel)."""
+        f = 0.0
+        for w, fi in zip(self._membership.weights2(x1 - self._x10, 0.0), self._f2):
+            if w:
+                f += w * fi
+        return f
+
     def reset(self) -> None:
         self.z = 0.0
         self.u = 0.0
@@ -174,6 +197,8 @@ class PDCController:
         self._hold = None
         self._ref.reset()
         self._angles.clear()
+        if self._eso is not None:
+            self._eso.x = None
 
     def _at_rest(self, x1: float, dt: float) -> bool:
         """The angle moved less than ``rest_speed`` over the last REST_WINDOW ticks (the
@@ -210,6 +235,10 @@ class PDCController:
         if not self.config.reference_feedforward:
             v, a = 0.0, 0.0
         resting = self._at_rest(x1, dt)
+        if self._eso is not None:
+            self._eso.update(dt, x1, self.u, self._preload(x1))
+            if abs(y_d - x1) > self.config.eso_zone:  # far from the set point: unbiased velocity
+                x2 = self._eso.x[1]
         if resting and v == 0.0:  # the angle's own rate: the NUIO's drifts at rest off design
             x2 = (self._angles[-1] - self._angles[0]) / (REST_WINDOW * dt)
         u_fb = -self._gain_times(x1, x2, x1 - y_d, x2 - v)

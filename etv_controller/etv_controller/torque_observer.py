@@ -1,0 +1,114 @@
+"""An extended-state observer of the plate with the lumped torque error as its third state.
+
+The velocity equation of the reduced model (12) on a body that is not the design's has a
+torque the model does not know (a weaker motor, a stiffer spring, a shifted limp-home
+angle): ``x2' = a21 (x1 - x10) + av x2 + p(x1) + b u + d``, with ``p`` the preload
+``-lam sgn(x1 - x10)`` and ``d`` [rad/s^2] everything else, friction included. The NUIO's
+unknown-input direction ``D = 1e3 (1, 1)`` is not matched to ``B``, so a constant ``d``
+leaves its velocity estimate ``d / 51.8 1/s`` off; here ``d`` is a state (``d' = 0``), so a
+constant torque error leaves no velocity bias. The command enters through the current's
+lag ``L / R`` (as in the NUIO), the preload at the measured angle. The observer is the exact
+zero-order-hold discretisation in current-estimator form (this tick's angle corrects this
+tick's estimate) with its three error poles at ``exp(-bandwidth dt)``: a constant ``d``
+is estimated with the step response of ``(bandwidth / (s + bandwidth))^3``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.linalg import expm
+
+from etv_core.errors import ParameterError
+from etv_core.parameters import as_parameter_set
+
+
+def _ackermann(phi: np.ndarray, h: np.ndarray, pole: float) -> np.ndarray:
+    """``L`` such that ``phi - L h`` has the characteristic polynomial ``(z - pole)^n``."""
+    n = phi.shape[0]
+    eye = np.eye(n)
+    obs = np.vstack([h @ np.linalg.matrix_power(phi, k) for k in range(n)])
+    return np.linalg.matrix_power(phi - pole * eye, n) @ np.linalg.solve(obs, eye[:, -1])
+
+
+class TorqueObserver:
+    """``update(dt, y, u_prev, preload)``; ``x`` is ``[theta, omega, d]`` (None before the
+    first angle)."""
+
+    def __init__(
+        self, a21: float, av: float, b: float, x10: float, bandwidth: float, tau: float = 0.0
+    ):
+        for name, v in (("bandwidth", bandwidth), ("tau", tau)):
+            if not (math.isfinite(v) and v >= 0.0):
+                raise ParameterError(f"{name} must be a finite number >= 0, got {v!r}")
+        self.a21, self.av, self.b, self.x10 = float(a21), float(av), float(b), float(x10)
+        self.bandwidth, self.tau = float(bandwidth), float(tau)
+        self._disc: dict[float, tuple] = {}
+        self._rows: dict[float, tuple] = {}  # per dt: rows (phi_i0, phi_i1, phi_i2, gamma_i, L_i)
+        self.x: list[float] | None = None
+        self._lag = 0.0
+
+    @classmethod
+    def for_gains(cls, gains, bandwidth: float) -> TorqueObserver:
+        """The observer on the model the T-S gains were designed for."""
+        body = as_parameter_set(gains.params)
+        plate = body.reduced()
+        return cls(
+            float(gains.A[0, 1, 0]),
+            float(gains.A[0, 1, 1]),
+            float(gains.B[0, 1, 0]),
+            plate.x10,
+            bandwidth,
+            body.L / body.R,
+        )
+
+    def matrices(self, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(Phi, Gamma, L)`` for the period ``dt`` (cached); ``Gamma`` takes an acceleration
+        held over the period into the state."""
+        m = self._disc.get(dt)
+        if m is None:
+            aug = np.zeros((4, 4))
+            aug[:3, :3] = [[0.0, 1.0, 0.0], [self.a21, self.av, 1.0], [0.0, 0.0, 0.0]]
+            aug[1, 3] = 1.0
+            ex = expm(aug * dt)
+            phi, gamma = ex[:3, :3], ex[:3, 3]
+            m = (phi, gamma, _ackermann(phi, phi[0:1, :], math.exp(-self.bandwidth * dt)))
+            self._disc[dt] = m
+        return m
+
+    def noise_gains(self, dt: float) -> np.ndarray:
+        """Standard deviations of the ``(theta, omega, d)`` estimates per unit standard
+        deviation of white angle noise (the stationary covariance of the error system)."""
+        phi, _, gain = self.matrices(dt)
+        c = np.array([[1.0, 0.0, 0.0]])
+        m = (np.eye(3) - np.outer(gain, c)) @ phi
+        p = np.outer(gain, gain)  # sum_k m^k L L^T m^k^T by doubling (the triple pole near 1
+        for _ in range(40):  # makes the direct Lyapunov solve ill-conditioned)
+            p, m = p + m @ p @ m.T, m @ m
+        return np.sqrt(np.diag(p))
+
+    def update(self, dt: float, y: float, u_prev: float, preload: float) -> None:
+        """Predict over ``dt`` with the command ``u_prev`` [V] held since the last tick and the
+        model's ``preload`` [rad/s^2], correct with the angle ``y``; the first call (or
+        ``dt == 0`` before any) starts at ``(y, 0, 0)``."""
+        if self.x is None:
+            self.x, self._lag = [float(y), 0.0, 0.0], 0.0
+            return
+        if dt <= 0.0:
+            return
+        u = u_prev
+        if self.tau > 0.0:  # mean over the period of u through 1 / (tau s + 1)
+            a = math.exp(-dt / self.tau)
+            start, self._lag = self._lag, u_prev + (self._lag - u_prev) * a
+            u = u_prev + (start - u_prev) * (1.0 - a) * self.tau / dt
+        rows = self._rows.get(dt)
+        if rows is None:  # plain floats: numpy costs more than the arithmetic at 1 kHz
+            phi, gamma, gain = self.matrices(dt)
+            rows = tuple(tuple(float(v) for v in (*phi[i], gamma[i], gain[i])) for i in range(3))
+            self._rows[dt] = rows
+        w = self.b * u + preload - self.a21 * self.x10
+        x0, x1, x2 = self.x
+        p = [a * x0 + b * x1 + c * x2 + g * w for a, b, c, g, _ in rows]
+        r = y - p[0]
+        self.x = [pi + row[4] * r for pi, row in zip(p, rows)]

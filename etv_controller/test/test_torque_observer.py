@@ -1,0 +1,125 @@
+"""The torque-error observer against analytic cases, and its hook in the T-S law."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+from etv_controller.pdc import ControllerConfig, PDCController
+from etv_controller.torque_observer import TorqueObserver
+from etv_core.errors import ParameterError
+from etv_design.synthesis import loop_gains
+
+DT = 1e-3
+
+
+@pytest.fixture(scope="module")
+def gains():
+    return loop_gains("dv-e5")
+
+
+def _plant(obs: TorqueObserver, u: float, d0: float, n: int, theta0: float = 0.8):
+    """Angles of the true plate ``x2' = a21 (x1 - x10) + av x2 + b u + d0`` (no preload),
+    exact over each period (an independent 2-state discretisation), and its velocities."""
+    aug = np.zeros((3, 3))
+    aug[:2, :2] = [[0.0, 1.0], [obs.a21, obs.av]]
+    aug[1, 2] = 1.0
+    ex = expm(aug * DT)
+    x = np.array([theta0, 0.0])
+    w = obs.b * u - obs.a21 * obs.x10 + d0
+    angles, speeds = [], []
+    for _ in range(n):
+        angles.append(x[0])
+        speeds.append(x[1])
+        x = ex[:2, :2] @ x + ex[:2, 2] * w
+    return np.array(angles), np.array(speeds)
+
+
+def test_error_poles_are_the_designed_triple_pole(gains):
+    obs = TorqueObserver.for_gains(gains, 300.0)
+    phi, _, gain = obs.matrices(DT)
+    m = (np.eye(3) - np.outer(gain, [1.0, 0.0, 0.0])) @ phi
+    assert np.poly(m) == pytest.approx(np.poly([math.exp(-0.3)] * 3), abs=1e-9)
+
+
+@pytest.mark.parametrize("d0", [500.0, -150.0])
+def test_a_constant_torque_error_is_estimated_with_the_designed_time_constant(gains, d0):
+    bw = 50.0  # w dt = 0.05: the discrete triple pole follows (w / (s + w))^3 closely
+    obs = TorqueObserver.for_gains(gains, bw)
+    obs.tau = 0.0  # the command reaches the torque at once, as in the plant below
+    u = 2.0
+    angles, speeds = _plant(obs, u, d0, 600)
+    d_hat = []
+    for k, y in enumerate(angles):
+        obs.update(DT if k else 0.0, float(y), u, 0.0)
+        d_hat.append(obs.x[2])
+    for t in (1.0 / bw, 3.0 / bw, 6.0 / bw):
+        k = round(t / DT)
+        wt = bw * k * DT
+        analytic = 1.0 - math.exp(-wt) * (1.0 + wt + wt * wt / 2.0)
+        assert d_hat[k] / d0 == pytest.approx(analytic, abs=0.03)
+    assert obs.x[2] == pytest.approx(d0, rel=1e-6)
+    assert obs.x[1] == pytest.approx(speeds[-1], abs=1e-6 * abs(d0))  # no velocity bias
+
+
+def test_a_step_of_the_torque_error_is_caught_up_with_the_same_response(gains):
+    obs = TorqueObserver.for_gains(gains, 300.0)
+    obs.tau = 0.0
+    a, _ = _plant(obs, 1.0, 0.0, 100)
+    b, _ = _plant(obs, 1.0, 300.0, 100, theta0=float(a[-1]))
+    for k, y in enumerate(np.concatenate([a, b])):
+        obs.update(DT if k else 0.0, float(y), 1.0, 0.0)
+        if k == 99:
+            assert obs.x[2] == pytest.approx(0.0, abs=1e-6)
+    assert obs.x[2] == pytest.approx(300.0, rel=1e-3)  # 100 ticks = 30 / bandwidth
+
+
+def test_noise_gains_match_a_monte_carlo_run(gains):
+    obs = TorqueObserver.for_gains(gains, 300.0)
+    obs.tau = 0.0
+    sigma = 1e-4
+    rng = np.random.default_rng(3)
+    hold = -(obs.a21 * (0.8 - obs.x10)) / obs.b  # the voltage that holds the plate at 0.8
+    omegas, ds = [], []
+    for k in range(40000):
+        obs.update(DT if k else 0.0, 0.8 + sigma * float(rng.standard_normal()), hold, 0.0)
+        if k > 1000:
+            omegas.append(obs.x[1])
+            ds.append(obs.x[2])
+    g = obs.noise_gains(DT)
+    assert np.std(omegas) == pytest.approx(g[1] * sigma, rel=0.05)
+    assert np.std(ds) == pytest.approx(g[2] * sigma, rel=0.05)
+
+
+@pytest.mark.parametrize("name", ["bandwidth", "tau"])
+def test_bad_tuning_is_refused(name):
+    kw = {"bandwidth": 100.0, "tau": 1e-3} | {name: -1.0}
+    with pytest.raises(ParameterError, match=name):
+        TorqueObserver(-41.0, -50.0, 120.0, 0.1, **kw)
+
+
+def test_config_refuses_a_negative_bandwidth():
+    with pytest.raises(ParameterError, match="eso_bandwidth"):
+        ControllerConfig(eso_bandwidth=-1.0)
+
+
+@pytest.mark.parametrize("bandwidth", [300.0, 0.0])
+def test_far_from_the_set_point_the_law_feeds_back_the_observer_velocity(gains, bandwidth):
+    """A plate moving at 1 rad/s 20 mrad behind its reference: with the observer on, an
+    estimate biased by 3 rad/s (the NUIO off design) does not change the command."""
+    cfg = ControllerConfig(ki=0.0, eso_bandwidth=bandwidth, eso_zone=0.01)
+    true, biased = PDCController(gains, cfg), PDCController(gains, cfg)
+    for k in range(200):
+        angle = 0.5 + 1.0 * k * DT
+        dt = DT if k else 0.0
+        u_true = true.update(dt, (angle, 1.0), angle + 0.02)
+        u_biased = biased.update(dt, (angle, 4.0), angle + 0.02)
+    if bandwidth:
+        assert u_biased == u_true
+        assert abs(u_true) < 12.0
+        assert true._eso.x[1] == pytest.approx(1.0, abs=1e-3)
+    else:
+        assert u_true - u_biased == pytest.approx(3.0 * gains.K[0, 0, 1], rel=0.05)
