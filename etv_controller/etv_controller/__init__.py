@@ -14,6 +14,8 @@ Modules:
   holds.
 * ``strategies``: Which control law a strategy name means, for the node and the no-ROS closed loop.
 * ``switched``: The switched-system baseline's per-mode state feedback plus integrator.
+* ``torque_observer``: An extended-state observer of the plate with the lumped torque error as
+  its third state.
 """
 
 __all__ = [
@@ -26,6 +28,7 @@ __all__ = [
     "static_gain",
     "strategies",
     "switched",
+    "torque_observer",
 ]
 
 from etv_core.cli_exit import lazy_main
