@@ -12,6 +12,7 @@ for bit (tests/test_run.py); `--lockstep N` also runs the first N cases through 
     python benchmarks/bench_envelope.py                 # everything, ~5 min on one core
     python benchmarks/bench_envelope.py --quick         # ts-pdc, nominal only
     python benchmarks/bench_envelope.py --cases sine --controllers pid
+    python benchmarks/bench_envelope.py --controllers ts-pdc --random-bodies 6   # + 6 drawn bodies
 
 Goals (T-S PDC + NUIO, nominal dv-e5): edges >= 0.3 rad settle within 1.15 x the
 bang-bang floor, smaller ones within floor + 20 ms; overshoot within the settling
@@ -29,6 +30,8 @@ import math
 import sys
 import time
 from pathlib import Path
+
+import numpy as np
 
 from etv_bringup import envelope
 from etv_bringup.metrics import RECOVERY_BAND, SETTLING_BAND_MIN
@@ -62,6 +65,21 @@ def off_design() -> dict[str, dict]:
         ("strong motor, light body", 1.2, 0.8),
     ):
         out[label] = {n: getattr(p, n) * fm for n in motor} | {n: getattr(p, n) * fb for n in body}
+    return out
+
+
+def random_bodies(n: int, seed: int, spread: float = 0.25) -> dict[str, dict]:
+    """``n`` bodies with every parameter of :func:`off_design` drawn uniform within
+    ``+-spread`` of dv-e5 (Kt and Kv one draw), from ``numpy`` seed ``seed``."""
+    p = load_parameter_set("dv-e5")
+    rng = np.random.default_rng(seed)
+    out = {}
+    for i in range(n):
+        change = {}
+        for name in ("J", "B", "R", "L", "m1", "D", "Fs", "theta0"):
+            change[name] = getattr(p, name) * float(rng.uniform(1 - spread, 1 + spread))
+        k = float(rng.uniform(1 - spread, 1 + spread))
+        out[f"seed {seed} body {i}"] = change | {"Kt": p.Kt * k, "Kv": p.Kv * k}
     return out
 
 
@@ -193,8 +211,9 @@ def _slow_edge(e: dict, e0: dict, q: float, body) -> str:
     )
 
 
-def run_off_design(cases, gains, nominal: dict) -> tuple[list[str], int]:
-    """Off-design rows and the number of variants that miss a goal."""
+def run_off_design(cases, gains, nominal: dict, variants: dict) -> tuple[list[str], int]:
+    """Off-design rows of ``variants`` (label -> parameter changes) and the number of
+    them that miss a goal."""
     lines = [
         "| plant | worst edge / nominal settling | knock recovery [ms] | finite | sensor fault "
         "| goals |",
@@ -202,7 +221,7 @@ def run_off_design(cases, gains, nominal: dict) -> tuple[list[str], int]:
     ]
     failed = 0
     nominal_body = load_parameter_set("dv-e5")
-    for label, change in off_design().items():
+    for label, change in variants.items():
         body = dataclasses.replace(nominal_body, **change)
         worst, rec, ok, fault, bad = 0.0, None, True, None, []
         for case in cases:
@@ -251,6 +270,14 @@ def main() -> int:
     ap.add_argument("--seed", type=int, default=0, help="staircase and pedal seed (default 0)")
     ap.add_argument("--no-off-design", action="store_true")
     ap.add_argument(
+        "--random-bodies",
+        type=int,
+        default=0,
+        metavar="N",
+        help="also run N bodies drawn within +-25 %% of dv-e5 (not written to --out)",
+    )
+    ap.add_argument("--body-seed", type=int, default=2026, help="seed of --random-bodies")
+    ap.add_argument(
         "--out", type=Path, default=ROOT / "docs" / "ENVELOPE.md", help="markdown summary"
     )
     opts = ap.parse_args()
@@ -296,8 +323,15 @@ def main() -> int:
     cases_off = [c for c in cases if any(c.name.startswith(s) for s in OFF_DESIGN_CASES)]
     if not (opts.quick or opts.no_off_design) and "ts-pdc" in controllers and cases_off:
         print("== off-design plants, ts-pdc (gains designed for nominal dv-e5)")
-        off, failed = run_off_design(cases_off, gains, nominal)
+        off, failed = run_off_design(cases_off, gains, nominal, off_design())
         print(f"off design: {len(off) - 2 - failed} of {len(off) - 2} plants meet every goal")
+        if opts.random_bodies > 0:
+            print(f"== {opts.random_bodies} bodies drawn within +-25 %, seed {opts.body_seed}")
+            bodies = random_bodies(opts.random_bodies, opts.body_seed)
+            drawn, missed_drawn = run_off_design(cases_off, gains, nominal, bodies)
+            print(
+                f"drawn bodies: {len(drawn) - 2 - missed_drawn} of {len(drawn) - 2} meet every goal"
+            )
         lines += [
             "",
             "## Off-design plants (T-S PDC + NUIO, gains for nominal dv-e5)",
