@@ -20,6 +20,8 @@ Modules:
 * ``switched``: The switched-system baseline's per-mode state feedback plus integrator.
 * ``velocity_bias``: The NUIO's velocity error predicted from a model error, for the tracking
   law.
+* ``torque_observer``: An extended-state observer of the plate with the lumped torque error as
+  its third state.
 """
 
 __all__ = [
@@ -35,6 +37,7 @@ __all__ = [
     "strategies",
     "switched",
     "velocity_bias",
+    "torque_observer",
 ]
 
 from etv_core.cli_exit import lazy_main
