@@ -90,7 +90,10 @@ def test_gains_given_twice_is_refused(tmp_path, domain_id):
 
 
 def test_ctrl_c_during_start_up_prints_no_traceback(domain_id):
-    """SIGINT 50 ms after the start lands while rclpy is still importing (about a second)."""
+    """SIGINT while the node's module imports numpy and rclpy (about a second): sent once
+    the process has mapped numpy's or rclpy's extension, so inside the guarded import and
+    not in CPython's own start-up (site, the console script's first line), which no code
+    of ours runs in (a fixed 50 ms landed there on a machine at load 7)."""
     import os
     import signal
     import time
@@ -103,7 +106,15 @@ def test_ctrl_c_during_start_up_prints_no_traceback(domain_id):
         stderr=subprocess.PIPE,
         text=True,
     )
-    time.sleep(0.05)
+    maps, deadline = Path(f"/proc/{proc.pid}/maps"), time.monotonic() + 60.0
+    while proc.poll() is None and time.monotonic() < deadline:
+        try:
+            text = maps.read_text()
+        except OSError:
+            break
+        if "_multiarray_umath" in text or "rclpy" in text:
+            break
+        time.sleep(0.001)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
