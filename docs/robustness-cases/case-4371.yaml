@@ -16,7 +16,7 @@ plant:
   - 1000.0
   sensor.noise_std: 0.0003320518192295323
   sensor.resolution: 0.0004
-  theta_init: 0.79
+  theta_init: 0.65
   J: 0.0024689711547533485
   B: 0.007771149564057884
   Kt: 0.31997461321142845
@@ -30,7 +30,7 @@ plant:
   v_supply: 9.298719154438823
 reference:
   kind: csv
-  csv_path: case-4370.csv
+  csv_path: case-4371.csv
 observer:
   strategy: nuio
   v_supply: 9.298719154438823
