@@ -2,7 +2,7 @@
 
 Runs the paper scenario (10 s simulated at 1 kHz) in lockstep with every node and the
 recorder (``etv-run --mode lockstep``) in each layout: ``one`` process, ``two``
-(plant + reference + recorder | observer + controller) and ``many`` (each node its own
+(plant + recorder | reference + observer + controller) and ``many`` (each node its own
 process); then the same closed loop on the pure cores without ROS
 (:func:`etv_bringup.simulate.simulate`, bit-for-bit the same signals): the bound the ROS
 run is measured against, in the same run; for ``two`` and ``many`` also a ring of 2 and

@@ -1,7 +1,8 @@
 """etv_ros.local_bus in a process of its own (Fast DDS reads the profile that makes a
 process ignore its own endpoints once, at its first participant): local delivery without
 an executor, other participants still served through DDS, the command authority still
-telling the owner's messages from a local intruder's."""
+telling the owner's messages from a local intruder's, a deferred publisher's DDS send
+after its chain's."""
 
 from __future__ import annotations
 
@@ -16,6 +17,7 @@ from etv_ros.local_bus import LOOK_EVERY
 
 SCRIPT = r"""
 import json, sys, time
+from struct import unpack_from
 from etv_ros.env import prepare_ros_env
 prepare_ros_env()
 import rclpy
@@ -24,8 +26,9 @@ from std_msgs.msg import Float64
 from etv_core import contract
 from etv_ros.authority import CommandAuthority
 from etv_ros.entry import make_executor
-from etv_ros.local_bus import LocalBus, ignoring_local_endpoints
+from etv_ros.local_bus import LOOK_EVERY, LocalBus, ignoring_local_endpoints
 from etv_ros.loop import Input, TickLoop
+from etv_ros.message_info import with_info
 from etv_ros.qos import topic_qos
 from etv_ros.wire import publish_float
 
@@ -68,6 +71,43 @@ out["remote_received"] = len(got)
 out["remote_last"] = got[-1] if got else None
 out["remote_first"] = got[0] if got else None
 
+# a deferred publisher: its DDS send follows the sends of the chain it started
+estimate = contract.relative(contract.ESTIMATE_ANGLE)
+stamps = {"urgent": [], "deferred": []}
+def stamp(kind):  # raw: (CDR bytes, message info)
+    return with_info(
+        lambda d, info: stamps[kind].append((info["source_timestamp"], unpack_from("<d", d, 4)[0]))
+    )
+watcher = rclpy.create_node("watcher", context=other)
+watcher.create_subscription(Float64, topic, stamp("urgent"), topic_qos(), raw=True)
+watcher.create_subscription(Float64, estimate, stamp("deferred"), topic_qos(), raw=True)
+executor.add_node(watcher)
+late = talker.create_publisher(Float64, estimate, topic_qos())
+end = time.monotonic() + 10
+while (late.get_subscription_count() < 1 or pub.get_subscription_count() < 2) and (
+    time.monotonic() < end
+):
+    executor.spin_once(timeout_sec=0.01)
+for _ in range(LOOK_EVERY):  # pub's next look sees the new reader
+    publish_float(pub, 0.5)
+bus.attach(late, defer=True)
+bus.subscribe(late.topic_name, lambda data, info: publish_float(pub, 1000.0 + data[4]))
+stamps["urgent"].clear()
+for i in range(3):
+    publish_float(late, float(i))
+end = time.monotonic() + 10
+while len(stamps["deferred"]) < 3 and time.monotonic() < end:
+    executor.spin_once(timeout_sec=0.01)
+end = time.monotonic() + 1
+while time.monotonic() < end:
+    executor.spin_once(timeout_sec=0.01)
+urgent = [t for t, v in stamps["urgent"] if v >= 1000.0]
+out["deferred_order"] = [
+    [urgent[i] < t for i, (t, _) in enumerate(stamps["deferred"])],
+    [t < urgent[i + 1] for i, (t, _) in enumerate(stamps["deferred"][:-1])],
+    len(urgent),
+]
+
 intruder = rclpy.create_node("intruder", context=ctx)
 bad = intruder.create_publisher(Float64, topic, topic_qos())
 bus.attach(bad)
@@ -80,7 +120,7 @@ out["rejected"] = authority.rejected
 out["latest"] = loop._latest[contract.VOLTAGE]
 print(json.dumps(out))
 executor.shutdown()
-for n in (listener, talker, intruder, remote):
+for n in (listener, talker, intruder, remote, watcher):
     n.destroy_node()
 rclpy.try_shutdown(context=ctx)
 rclpy.try_shutdown(context=other)
@@ -106,5 +146,8 @@ def test_local_bus_delivers_in_process_and_keeps_dds_and_the_authority(tmp_path)
     # LOOK_EVERY publishes late) every message, in order
     assert out["remote_last"] == 399.0 and out["remote_first"] <= 100.0 + LOOK_EVERY
     assert out["remote_received"] == 400 - out["remote_first"]
+    # a deferred publish goes to DDS after the publish its local delivery made, before
+    # the next chain's
+    assert out["deferred_order"] == [[True] * 3, [True] * 2, 3]
     assert out["after_intruder"] == 1 and out["rejected"] == 3  # the intruder's dropped
     assert out["latest"] == 7.0  # the owner's command followed

@@ -1,11 +1,13 @@
 """Several suite nodes in one process, one executor: the far side of ``etv-run --processes two``.
 
-``python -m etv_bringup.group --params DIR --nodes etv_observer etv_controller
-[--lockstep]`` builds each named node with the parameters of ``DIR/<node>.yaml`` (the
-files ``etv-run`` writes for the node processes), spins them together until SIGINT or
-SIGTERM and exits 0; a bad parameter or file is one line on stderr, exit code 2. The
-nodes talk to each other without DDS where Fast DDS lets the process ignore its own
-endpoints (:mod:`etv_ros.local_bus`).
+``python -m etv_bringup.group --params DIR --nodes etv_reference etv_observer
+etv_controller [--lockstep] [--waited TOPIC ...]`` builds each named node with the
+parameters of ``DIR/<node>.yaml`` (the files ``etv-run`` writes for the node processes),
+spins them together until SIGINT or SIGTERM and exits 0; a bad parameter or file is one
+line on stderr, exit code 2. The nodes talk to each other without DDS where Fast DDS lets
+the process ignore its own endpoints (:mod:`etv_ros.local_bus`); with ``--waited`` the
+topics not listed (nor ``/clock``) go to DDS after each chain, behind the ones another
+process waits for.
 """
 
 from __future__ import annotations
@@ -25,6 +27,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--lockstep", action="store_true", help="tick on /clock")
     ap.add_argument("--domain-id", type=int, default=0)
     ap.add_argument("--namespace", default="/", help="the loop's namespace (etv-run --namespace)")
+    ap.add_argument(
+        "--waited",
+        nargs="*",
+        default=None,
+        help="contract topics another process's nodes wait for: sent first (with /clock); "
+        "the others go to DDS after each chain (default: every topic at once)",
+    )
     opts = ap.parse_args(argv)
 
     from etv_ros.env import prepare_ros_env
@@ -34,7 +43,7 @@ def main(argv: list[str] | None = None) -> int:
     from rclpy.context import Context
     from rclpy.signals import SignalHandlerOptions
 
-    from etv_bringup.run import _node_classes, _to_ros_params, namespace_args
+    from etv_bringup.run import _node_classes, _to_ros_params, namespace_args, resolved_waited
     from etv_ros.entry import make_executor, spin_while
     from etv_ros.local_bus import LocalBus, ignoring_local_endpoints
 
@@ -64,10 +73,11 @@ def main(argv: list[str] | None = None) -> int:
                     context=ctx, lockstep=opts.lockstep, parameter_overrides=_to_ros_params(values)
                 )
             )
-        if bus is not None:
+        if bus is not None and nodes:
+            waited = None if opts.waited is None else resolved_waited(nodes[0], opts.waited)
             for node in nodes:
                 for pub in node.publishers:
-                    bus.attach(pub)
+                    bus.attach(pub, defer=waited is not None and pub.topic_name not in waited)
         executor = make_executor(ctx)
         for node in nodes:
             executor.add_node(node)

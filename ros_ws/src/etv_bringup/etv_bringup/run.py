@@ -3,7 +3,7 @@
 Modes: ``lockstep`` (simulated time on ``/clock``; deterministic, as fast as the
 CPU allows) and ``realtime`` (wall clock, every node on its own timer).
 Layouts: ``--processes one`` (every node in this process, one executor),
-``--processes two`` (plant, reference, recorder and the clock here; observer and
+``--processes two`` (plant, recorder and the clock here; reference, observer and
 controller together in a second process) and ``--processes many`` (each node its own
 process, started from its entry point with a generated ``--params-file``, as a user
 would).
@@ -299,6 +299,7 @@ def run_in_process(
         params = node_parameters(scenario, gains)
         gated = any(n in remote for n in params)
         far_reads: Counter = Counter()  # topic -> readers in the far process
+        far_waits: list[str] = []  # what this process's nodes and clock master read from there
         if gated:
             if reads is None:
                 raise ValueError("run_in_process with remote nodes needs reads")
@@ -306,6 +307,7 @@ def run_in_process(
             answer = _answer_topic(scenario)
             recorded = list(recorded_topics(lockstep))  # what the recorder reads from far nodes
             here = [n for n in params if n not in remote]
+            far_waits = sorted(set(_readers(reads, here)) | ({answer} if lockstep else set()))
             params = {
                 n: {
                     **v,
@@ -324,6 +326,7 @@ def run_in_process(
                     lockstep,
                     domain_id,
                     namespace,
+                    far_waits,
                 )
             ]
             if gated
@@ -362,8 +365,9 @@ def run_in_process(
             executor.add_node(master)
         local_pubs = [p for n in nodes + ([master] if master else []) for p in n.publishers]
         if bus is not None:  # to this process's subscribers without DDS
+            waited = resolved_waited(recorder, far_reads) if gated else None
             for pub in local_pubs:
-                bus.attach(pub)
+                bus.attach(pub, defer=waited is not None and pub.topic_name not in waited)
         # this process's publishers go to the bag straight from publish(), no DDS reader
         recorder.tap(local_pubs, shared=bus is not None)
         nodes.append(recorder)
@@ -444,14 +448,26 @@ def run_in_process(
         rclpy.try_shutdown(context=ctx)
 
 
-TWO_REMOTE = ("etv_observer", "etv_controller")
-"""``--processes two``: these nodes run in the second process; plant, reference, recorder and
-the clock master in this one. A lockstep tick then crosses the process boundary twice (the
-angle out, the command back)."""
+TWO_REMOTE = ("etv_reference", "etv_observer", "etv_controller")
+"""``--processes two``: these nodes run in the second process; plant, recorder and the clock
+master in this one. A lockstep tick crosses the process boundary twice (the clock, the
+angle, the two sensors and the power-stage status out; the command and the power-stage
+request back: 7 messages the loop waits for); the reference and the estimates go to the
+recorder after the command (:func:`resolved_waited`), and the plant's truth is recorded
+where it is published."""
 
 
-def _start_group(names, params, out: Path, lockstep: bool, domain_id: int, namespace: str):
-    """Start ``names`` in one child process with their parameter files in ``out/params``."""
+def resolved_waited(node, reads) -> set[str]:
+    """The resolved names (``node``'s namespace and remapping) of the topics nodes in
+    another process wait for: those in ``reads`` (contract names) and ``/clock``. The
+    :class:`etv_ros.local_bus.LocalBus` sends the others to DDS after the chain."""
+    names = {node.resolve_topic_name(contract.relative(t)) for t in reads}
+    return names | {node.resolve_topic_name(contract.CLOCK_TOPIC)}
+
+
+def _start_group(names, params, out: Path, lockstep: bool, domain_id: int, namespace: str, waited):
+    """Start ``names`` in one child process with their parameter files in ``out/params``;
+    ``waited``: the contract topics this process's nodes read from there."""
     param_dir = out / "params"
     param_dir.mkdir(parents=True, exist_ok=True)
     for name in names:
@@ -460,6 +476,7 @@ def _start_group(names, params, out: Path, lockstep: bool, domain_id: int, names
     cmd = [sys.executable, "-m", "etv_bringup.group", "--params", str(param_dir), "--nodes"]
     cmd += list(names) + ["--domain-id", str(domain_id), "--namespace", namespace]
     cmd += ["--lockstep"] if lockstep else []
+    cmd += ["--waited", *waited] if waited else []
     return subprocess.Popen(cmd, env=dict(os.environ, ROS_DOMAIN_ID=str(domain_id)))
 
 
@@ -924,8 +941,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--processes",
         choices=("one", "two", "many"),
         default="one",
-        help="all nodes in this process; two: plant, reference and recorder here, observer "
-        "and controller in a second process; or each node its own process",
+        help="all nodes in this process; two: plant and recorder here, reference, observer "
+        "and controller in a second process (7 messages cross per lockstep tick); or each "
+        "node its own process",
     )
     parser.add_argument(
         "--reference",

@@ -20,7 +20,12 @@ publishers to the process's own subscribers directly:
   DDS writer does), so :class:`etv_ros.authority.CommandAuthority` judges a local
   publisher like a remote one, and other processes' messages still come through DDS;
 * deliveries are queued and run one after another by the first publish of a chain
-  (a lockstep tick runs inline, without recursion and without the executor).
+  (a lockstep tick runs inline, without recursion and without the executor);
+* a publisher attached with ``defer=True`` (a topic no node of another process waits for:
+  only a recorder or a tool reads it there) sends to DDS after the chain, so the sends
+  another process's nodes wait for go first (``etv-run --processes two``: the far
+  process's estimates and reference leave after its command; the next tick's plant then
+  runs while they are sent).
 """
 
 from __future__ import annotations
@@ -115,6 +120,7 @@ class LocalBus:
     def __init__(self):
         self._subscribers: dict[str, list[Deliver]] = {}
         self._pending: deque = deque()
+        self._deferred: deque = deque()  # (handle, data): DDS sends for the end of the chain
         self._draining = False
         self.delivered = 0
 
@@ -126,12 +132,14 @@ class LocalBus:
         """``deliver(data, info)`` for every publish on ``topic`` (resolved name) here."""
         self._subscribers.setdefault(topic, []).append(deliver)
 
-    def attach(self, publisher) -> None:
-        """Let ``publisher.publish`` also deliver to this process's subscribers."""
+    def attach(self, publisher, defer: bool = False) -> None:
+        """Let ``publisher.publish`` also deliver to this process's subscribers; ``defer``:
+        its DDS send waits for the end of the chain it is published in."""
         from rclpy.serialization import serialize_message
 
         subscribers = self._subscribers.setdefault(publisher.topic_name, [])
         handle, pending, count = publisher.handle, self._pending, [0]
+        deferred = self._deferred
         remote = [0, 0]  # publishes until the next look; other processes' readers at the last
         wall = time.time_ns
 
@@ -142,16 +150,19 @@ class LocalBus:
                     remote[:] = LOOK_EVERY, handle.get_subscription_count()
             remote[0] -= 1
             if remote[1]:
-                with handle:
-                    handle.publish_raw(data)
+                if defer:  # sent by the drain below, or by the chain's that runs now
+                    deferred.append((handle, data))
+                else:
+                    with handle:
+                        handle.publish_raw(data)
             count[0] += 1
             if subscribers:
                 now = wall()
                 info = {SEQUENCE: count[0], "source_timestamp": now, "received_timestamp": now}
                 for deliver in subscribers:
                     pending.append((deliver, data, info))
-                if not self._draining:
-                    self._drain()
+            if not self._draining and (pending or deferred):
+                self._drain()
 
         publisher.publish = publish
 
@@ -163,5 +174,10 @@ class LocalBus:
                 deliver, data, info = pending.popleft()
                 deliver(data, info)
                 self.delivered += 1
+            deferred = self._deferred
+            while deferred:
+                handle, data = deferred.popleft()
+                with handle:
+                    handle.publish_raw(data)
         finally:
             self._draining = False
