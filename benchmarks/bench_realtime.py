@@ -1,7 +1,7 @@
 """Realtime loop at 1 kHz with every node and the recorder: misses, jitter, latency, loss.
 
 Runs the paper scenario in realtime (``etv-run --mode realtime``) for ``--seconds``,
-all nodes in one process (``--processes one``), observer + controller in a second one
+all nodes in one process (``--processes one``), reference + observer + controller in a second one
 (``two``) or each node its own process (``many``),
 optionally with a CPU hog (a busy-looping process) loading the other core (``--hog``),
 then reads the bag and prints:

@@ -104,8 +104,8 @@ def _check_clock(bag_a, bag_b, ticks: int) -> None:
 
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])
 def test_two_processes(tmp_path, mode):
-    """--processes two: observer and controller in a second process; lockstep still equals
-    the pure cores bit for bit, realtime closes the loop."""
+    """--processes two: reference, observer and controller in a second process; lockstep
+    still equals the pure cores bit for bit, realtime closes the loop."""
     scenario = PAPER.with_overrides(duration=0.6 if mode == "lockstep" else 2.0, seed=3)
     result = run(scenario, mode, "two", tmp_path / mode, domain_id=next_domain_id(), progress=False)
     assert result.processes == "two"
