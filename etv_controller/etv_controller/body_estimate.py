@@ -31,6 +31,8 @@ import math
 
 import numpy as np
 
+from etv_core.ts_model import sgn as _sgn
+
 NAMES = ("a21", "lam", "av", "mu", "b", "c")
 BOUND = 0.5
 """Largest relative distance of an estimate from its nominal value."""
@@ -58,10 +60,6 @@ FEASIBLE = 1.25
 (plus 20 rad/s^2: the estimate's error at a few volts)."""
 MOVING = 1.5e-3
 """[rad] the angle moved at least this much over 3 ticks: the plate slides."""
-
-
-def _sgn(v: float) -> float:
-    return 1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0)
 
 
 class BodyEstimate:

@@ -53,6 +53,7 @@ from etv_controller.torque_observer import TorqueObserver
 from etv_controller.velocity_bias import VelocityBias
 from etv_core.errors import ParameterError
 from etv_core.parameters import as_parameter_set
+from etv_core.ts_model import sgn as _sgn
 from etv_design.pid_design import DEFAULT_OMEGA
 from etv_design.synthesis import LOOP_DESIGN
 
@@ -83,8 +84,11 @@ def _beyond(x: float, tol: float) -> float:
     return x - tol if x > tol else (x + tol if x < -tol else 0.0)
 
 
-def _sgn(v: float) -> float:
-    return 1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0)
+def _offset(weights, lam: float, mu: float) -> float:
+    """``sum h_i f_i,2``: the rules' offsets ``-lam s1 - mu s2`` (``RULE_SIGNS``) blended
+    by ``weights``."""
+    w0, w1, w2, w3 = weights
+    return -lam * (w1 + w3 - w0 - w2) - mu * (w2 + w3 - w0 - w1)
 
 
 STRATEGIES = PDC_STRATEGIES + ("switched-uio", "pid")
@@ -228,8 +232,7 @@ class PDCController:
     def _preload(self, x1: float) -> float:
         """``sum h_i(x1 - x10, 0) f_i,2`` of the nominal model: the preload where the plate
         is (at zero velocity the friction offsets cancel)."""
-        w0, w1, w2, w3 = self._membership.weights2(x1 - self._x10, 0.0)
-        return -self._lam * (w1 + w3 - w0 - w2)
+        return _offset(self._membership.weights2(x1 - self._x10, 0.0), self._lam, self._mu)
 
     def reset(self) -> None:
         self.z = 0.0
@@ -325,9 +328,8 @@ class PDCController:
         e1 = y_d - x1 if v != 0.0 else self._braking.error(y_d - x1, x2, y_d, dt)
         u_fb = -self._gain_times(x1, x2, -e1, x2 - v) * self._b / b
         x10 = self._x10 if self._est is None else self._est.x10_hat
-        w0, w1, w2, w3 = self._membership.weights2(x1 - x10, v)
-        f2 = -lam * (w1 + w3 - w0 - w2) - mu * (w2 + w3 - w0 - w1)  # preload where the
-        # plate is, friction along r' (the offsets of RULE_SIGNS)
+        # the preload where the plate is, friction along r'
+        f2 = _offset(self._membership.weights2(x1 - x10, v), lam, mu)
         u_ff = (a - av * v - a21 * (y_d - self._x10) - f2 - c) / b
         self._hold = (
             u_ff,

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import math
 
-from etv_design.pid_design import PIDDesign, sgn
+from etv_core.ts_model import sgn
+from etv_design.pid_design import PIDDesign
 
 
 class PIDController:

@@ -49,6 +49,11 @@ DEFAULT_REGION = (math.pi / 2, 30.0)
 80 rad/s cannot be reached). The designs normalise states by it."""
 
 
+def sgn(v: float) -> float:
+    """The model's sign function on a float (0 at 0), for the scalar cores."""
+    return 1.0 if v > 0 else (-1.0 if v < 0 else 0.0)
+
+
 def _frozen(a) -> np.ndarray:
     a = np.array(a, dtype=float)
     a.setflags(write=False)

@@ -38,6 +38,7 @@ import numpy as np
 
 from etv_core.errors import ParameterError
 from etv_core.parameters import as_parameter_set
+from etv_core.ts_model import sgn
 
 DEFAULT_OMEGA = 150.0
 """Triple closed-loop pole [rad/s]: the decay rate every method of the comparison is
@@ -85,10 +86,6 @@ class PIDDesign:
         return np.roots(
             [1.0, self.b * self.kd - self.av, self.b * self.kp - self.a21, self.b * self.ki]
         )
-
-
-def sgn(v: float) -> float:
-    return 1.0 if v > 0 else (-1.0 if v < 0 else 0.0)
 
 
 def design_pid(
