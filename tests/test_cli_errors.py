@@ -237,7 +237,7 @@ def test_etv_run_bad_arguments(tmp_path, capsys):
 
 REFERENCE_CSVS = [
     ("range", "time,angle\n0,0.1\n0.5,2.0\n", "outside the stops [-0.05, 1.65] rad"),
-    ("order", "0,0.1\n0.5,0.2\n0.4,0.3\n", "line 3: time 0.4 does not increase"),
+    ("order", "0,0.1\n0.5,0.2\n0.4,0.3\n", "line 3: time 0.4 decreases"),
     ("absurd", "0,0.1\n0.5,0.1\n0.500001,0.5\n1,0.5\n", "exceeds 1e+06 rad/s^2"),
     ("text", "0,0.1\n0.5,abc\n", "non-numeric value"),
 ]

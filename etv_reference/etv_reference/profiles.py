@@ -69,13 +69,16 @@ class ReferenceConfig:
 
 @dataclass(frozen=True, eq=False)
 class Profile:
-    """A sampled (time, angle) profile: strictly increasing times, finite values."""
+    """A sampled (time, angle) profile: non-decreasing times, finite values; two rows at
+    one time are a step (the second angle holds from that time on)."""
 
     times: np.ndarray
     angles: np.ndarray
 
     def __call__(self, t: float) -> float:
-        """Linear interpolation; the first value before the first time, the last after."""
+        """Linear interpolation; the first value before the first time, the last after; at
+        a step's time the later value (``np.interp`` takes the last row with time <= t:
+        tests/test_reference.py pins it)."""
         return float(np.interp(t, self.times, self.angles))
 
 
@@ -85,8 +88,8 @@ def load_profile(path: str | Path) -> Profile:
     Blank lines are skipped; a first line without any number is the header.
     Raises :class:`ParameterError` naming the file, and the line where there is
     one, for a missing or unreadable file, no data rows, a wrong column count, a
-    missing, non-numeric or non-finite value, or times that are not strictly
-    increasing.
+    missing, non-numeric or non-finite value, a time that decreases, or a third row at
+    one time (two rows at one time are a step).
     """
     path = Path(path)
     try:
@@ -122,10 +125,14 @@ def load_profile(path: str | Path) -> Profile:
             ) from None
         if not (math.isfinite(t) and math.isfinite(a)):
             raise ParameterError(f"csv profile {path}, line {lineno}: non-finite value")
-        if rows and not t > rows[-1][0]:
+        if rows and t < rows[-1][0]:
             raise ParameterError(
-                f"csv profile {path}, line {lineno}: time {t} does not "
-                f"increase (previous {rows[-1][0]})"
+                f"csv profile {path}, line {lineno}: time {t} decreases (previous {rows[-1][0]})"
+            )
+        if len(rows) >= 2 and t == rows[-1][0] == rows[-2][0]:
+            raise ParameterError(
+                f"csv profile {path}, line {lineno}: a third row at time {t} "
+                "(two rows at one time are a step)"
             )
         rows.append((t, a))
     if not rows:
@@ -145,7 +152,7 @@ def check_profile(
 ) -> None:
     """Raise :class:`ParameterError` (one line naming the file and the row) for an angle
     outside ``[lo, hi]`` or an acceleration (second difference on the profile's own time
-    grid) beyond ``max_acceleration``."""
+    grid, between rows that are not a step) beyond ``max_acceleration``."""
     t, a = profile.times, profile.angles
     out = np.flatnonzero((a < lo) | (a > hi))
     if out.size:
@@ -154,16 +161,19 @@ def check_profile(
             f"csv profile {path}: angle {a[i]:g} rad at t = {t[i]:g} s is outside the stops "
             f"[{lo:g}, {hi:g}] rad"
         )
-    if t.size < 3:
+    dt = np.diff(t)
+    smooth = (dt[1:] > 0.0) & (dt[:-1] > 0.0)  # three rows, no step among them
+    if not smooth.any():
         return
-    slope = np.diff(a) / np.diff(t)
-    acc = 2.0 * np.diff(slope) / (t[2:] - t[:-2])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        slope = np.diff(a) / dt
+        acc = np.where(smooth, 2.0 * np.diff(slope) / (t[2:] - t[:-2]), 0.0)
     i = int(np.argmax(np.abs(acc)))
     if abs(acc[i]) > max_acceleration:
         raise ParameterError(
             f"csv profile {path}: acceleration {acc[i]:.3g} rad/s^2 at t = {t[i + 1]:g} s "
-            f"exceeds {max_acceleration:g} rad/s^2 (times in seconds? a step needs at "
-            "least one 1 ms tick)"
+            f"exceeds {max_acceleration:g} rad/s^2 (times in seconds? write a step as two "
+            "rows at one time)"
         )
 
 

@@ -7,7 +7,7 @@ import math
 import pytest
 
 from etv_core.errors import ParameterError
-from etv_reference.profiles import Reference, ReferenceConfig, load_profile
+from etv_reference.profiles import Reference, ReferenceConfig, check_profile, load_profile
 
 HALF_PI = math.pi / 2
 
@@ -190,6 +190,21 @@ def test_csv_single_row_is_constant(tmp_path):
     assert values(ref, [0.0, 10.0]) == [0.4, 0.4]
 
 
+def test_csv_two_rows_at_one_time_are_a_step(tmp_path):
+    path = write(tmp_path, "0,0.3\n1,0.3\n1,0.9\n2,0.9\n2,0.5\n")
+    ref = Reference(ReferenceConfig(kind="csv", csv_path=str(path)))
+    assert values(ref, [0.5, 1.0 - 1e-9, 1.0, 1.5, 2.0 - 1e-9, 2.0, 9.0]) == [
+        0.3,
+        pytest.approx(0.3),
+        0.9,
+        0.9,
+        pytest.approx(0.9),
+        0.5,
+        0.5,
+    ]
+    check_profile(load_profile(path), path, 0.0, 1.6)  # the step is no acceleration
+
+
 def test_reference_reuses_a_loaded_profile(tmp_path):
     path = write(tmp_path, "0,0.4\n1,0.6\n")
     profile = load_profile(path)
@@ -207,8 +222,8 @@ def test_reference_reuses_a_loaded_profile(tmp_path):
         ("0,0.1\n1,abc\n", "line 2: non-numeric"),
         ("time,angle\n0,0.1\nx,y\n", "line 3: non-numeric"),
         ("0,0.1\n1,nan\n", "line 2: non-finite"),
-        ("0,0.1\n1,0.2\n1,0.3\n", "line 3: time 1.0 does not increase"),
-        ("0,0.1\n2,0.2\n1,0.3\n", "line 3: time 1.0 does not increase"),
+        ("0,0.1\n1,0.2\n1,0.3\n1,0.4\n", "line 4: a third row at time 1.0"),
+        ("0,0.1\n2,0.2\n1,0.3\n", "line 3: time 1.0 decreases"),
         ("0,0.1\n1\n", "line 2: expected 2 columns"),
         ("0,0.1\n1,0.2,0.3\n", "line 2: expected 2 columns"),
         ("0,0.1\n1,\n", "line 2: missing value"),

@@ -11,8 +11,9 @@ figures, the benchmarks, ``etv-report`` and the README):
   :data:`SETTLING_BAND_MIN` (1 mrad), whichever is larger (2 % of a 0.02 rad step
   is 0.4 mrad, the sensor's resolution: no angle could be shown inside it);
   settling time runs from the edge until the angle enters, and then stays in, the
-  band around the new reference, within the segment up to the next edge (``None``
-  if it never does);
+  band around the new reference, within the segment up to the next edge or until the
+  reference leaves the edge's value (a ramp or a sine that follows it) (``None`` if it
+  never does);
 * overshoot: the excursion beyond the new reference, in percent of the step;
 * **steady-state window**: :func:`steady_window`, the last third
   (:data:`STEADY_FRACTION`) of a hold (segment between edges) of at least
@@ -39,6 +40,9 @@ RECOVERY_BAND = 4e-3
 """[rad] |e| within which the plate counts as recovered from a perturbation."""
 STEADY_FRACTION = 1.0 / 3.0
 """The steady-state window is this last fraction of a hold."""
+HELD = 1e-9
+"""[rad] a reference within this of an edge's value still holds it (rounding of an
+interpolated profile)."""
 MIN_HOLD = 0.3
 """[s] holds shorter than this have no steady-state window."""
 
@@ -150,8 +154,9 @@ def edge_responses(
 ) -> list[EdgeResponse]:
     """One :class:`EdgeResponse` per reference edge (``y`` and ``ref`` on the same ``t``).
 
-    Each segment runs to the next edge or to the next time in ``stops`` (e.g. a
-    perturbation), whichever comes first.
+    Each segment runs to the next edge, to the next time in ``stops`` (e.g. a
+    perturbation) or to the first sample where the reference leaves the edge's value,
+    whichever comes first.
     """
     t, y, ref = (np.asarray(a, dtype=float) for a in (t, y, ref))
     _check(t, y, ref)
@@ -160,6 +165,8 @@ def edge_responses(
     out = []
     for i in edges:
         j = int(ends[np.searchsorted(ends, i, side="right")])
+        moves = np.flatnonzero(np.abs(ref[i:j] - ref[i]) > HELD)
+        j = i + int(moves[0]) if moves.size else j
         out.append(step_response(t[i:j], y[i:j], t[i], ref[i - 1], ref[i], band))
     return out
 

@@ -102,6 +102,17 @@ def test_steady_state_error_and_unsettled_edge():
     assert step_response(t, wobble, 0.0, 0.0, 1.0).settling_time is None
 
 
+def test_an_edge_segment_ends_where_a_ramp_begins():
+    t = np.arange(0.0, 2.0, DT)
+    ref = np.where(t < 0.5, 0.9, 0.05)  # a step down at 0.5 s, then a ramp up from 1.2 s
+    ref = np.where(t >= 1.2, 0.05 + 2.0 * (t - 1.2), ref)
+    ramp = (t > 1.2) & (ref > 0.05)
+    y = np.where(ramp, ref - 0.02, _first_order(t, 0.5, 0.9, 0.05, 0.01))  # lags the ramp
+    [r] = edge_responses(t, y, ref)
+    assert r.settling_time == pytest.approx(0.01 * math.log(0.85 / 0.017), abs=DT)
+    assert abs(r.steady_state_error) < 1e-9  # over the hold, not the ramp's 20 mrad lag
+
+
 def test_no_edges_in_ramps_sines_and_constants():
     t = np.arange(0.0, 5.0, DT)
     assert find_edges(0.3 * t).size == 0
