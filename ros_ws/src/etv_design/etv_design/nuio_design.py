@@ -154,6 +154,34 @@ def _where(i: int, z: complex) -> str:
     )
 
 
+def _projected(model: TSModel):
+    """``(U, V, has_y, P_i, W_i)``: the decoupling of ``d`` and, per rule, ``(I + U C) A_i``
+    and ``V C A_i``."""
+    C, D = _common(model.C, "C"), _common(model.D, "D")
+    n = C.shape[1]
+    U, V = decoupling(C, D)
+    has_y = bool(np.abs(V).max() > RANK_RTOL)
+    P = [(np.eye(n) + U @ C) @ A for A in model.A]
+    W = [V @ C @ A for A in model.A]
+    return U, V, has_y, P, W
+
+
+def fixed_eigs(model: TSModel) -> tuple[tuple[complex, ...], ...]:
+    """Per rule, the eigenvalues of ``N_i`` that no observer gain moves (the invariant
+    zeros of ``(A_i, D, C)``): a decay rate ``beta`` must stay below their rates."""
+    C = _common(model.C, "C")
+    _, _, has_y, P, W = _projected(model)
+    return tuple(
+        fixed_modes(P[i], np.vstack([C, W[i]]) if has_y else C) for i in range(model.rules)
+    )
+
+
+def default_beta(model: TSModel, radius: float | None = DEFAULT_RADIUS) -> float:
+    """The decay rate ``beta=None`` takes: :data:`BETA_FRACTION` of the slowest fixed
+    eigenvalue's rate (a quarter of ``radius`` when none is fixed)."""
+    return _default_beta(fixed_eigs(model), radius)
+
+
 def _default_beta(fixed, radius) -> float:
     rates = [-z.real for f in fixed for z in f]
     if rates:
@@ -225,15 +253,10 @@ def design_nuio(
     import cvxpy as cp
 
     region = _check_inputs(beta, radius, region, margin)
-    C, D = _common(model.C, "C"), _common(model.D, "D")
+    C = _common(model.C, "C")
     n, p = C.shape[1], C.shape[0]
-    U, V = decoupling(C, D)
-    has_y = bool(np.abs(V).max() > RANK_RTOL)
-    P = [(np.eye(n) + U @ C) @ model.A[i] for i in range(model.rules)]
-    W = [V @ C @ model.A[i] for i in range(model.rules)]
-    fixed = tuple(
-        fixed_modes(P[i], np.vstack([C, W[i]]) if has_y else C) for i in range(model.rules)
-    )
+    U, V, has_y, P, W = _projected(model)
+    fixed = fixed_eigs(model)
     for i, f in enumerate(fixed):
         for z in f:
             if z.real >= 0.0:

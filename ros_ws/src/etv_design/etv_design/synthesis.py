@@ -20,7 +20,7 @@ from etv_core.parameters import PhysicalParams, ReducedParams, as_parameter_set
 from etv_core.time_scale import time_scale
 from etv_core.ts_model import DEFAULT_D, DEFAULT_REGION, Membership, TSModel, build_ts_model
 from etv_design.lmi import DEFAULT_MARGIN, fmt_eigs, fmt_matrix
-from etv_design.nuio_design import NUIODesign, design_nuio
+from etv_design.nuio_design import NUIODesign, default_beta, design_nuio
 from etv_design.pdc_design import DEFAULT_ALPHA, PDCDesign, design_pdc
 
 DEFAULT_OBSERVER_RADIUS = contract.LOOP_RATE_HZ / 5.0
@@ -222,13 +222,19 @@ def loop_design(params: PhysicalParams | ReducedParams | str = "dv-e5") -> dict:
     with time compressed by ``c`` the PDC design is then exactly dv-e5's in scaled time
     (``K = K_nom diag(1, 1/c)``, the same peak voltage); dv-e5 itself gets ``c = 1``. A
     body without a time scale (``b <= 0`` or ``av >= 0``: paper-table1) gets the numbers
-    as they are."""
+    as they are. The observer's ``beta`` never exceeds what the body's structure allows
+    (:func:`etv_design.nuio_design.default_beta`: 0.9 of its slowest invariant zero's rate,
+    ``1 - av`` for ``D = [1, 1]``; 51.8 1/s on dv-e5): a body damped less than its speed
+    suggests (av = -22.8 1/s at c = 0.72) gets that, not a design error."""
+    body = as_parameter_set(params)
     try:
-        c = time_scale(as_parameter_set(params))
+        c = time_scale(body)
     except ParameterError:
         return dict(LOOP_DESIGN)
     out = {k: (v * c if k in SCALED else v) for k, v in LOOP_DESIGN.items()}
     out["region"] = (LOOP_REGION[0], LOOP_REGION[1] * c)
+    bound = default_beta(build_ts_model(body, LOOP_DESIGN["variant"]))
+    out["beta"] = min(out["beta"], bound)
     return out
 
 

@@ -352,6 +352,24 @@ def test_loop_design_is_dv_e5s_at_the_body_time_scale():
     assert fast.peak_voltage == pytest.approx(nominal.peak_voltage, rel=1e-4)
 
 
+def test_loop_design_keeps_the_observer_below_the_body_invariant_zero():
+    from etv_core.parameters import PhysicalParams
+    from etv_core.time_scale import time_scale
+    from etv_design.synthesis import LOOP_DESIGN, loop_design
+
+    # slower than dv-e5 (c = 0.72) and damped less still: its zero 1 - av is at 23.8 1/s,
+    # below c x beta = 29.2 1/s
+    body = PhysicalParams(J=0.0025, B=0.007, Kt=0.30, Kv=0.30, R=1.8, L=0.0012, m1=0.10, Fs=0.32)
+    c = time_scale(body)
+    av = -(body.Kt * body.Kv / body.R + body.B) / body.J  # plate side, gear folded in
+    loop = loop_design(body)
+    assert c * LOOP_DESIGN["beta"] > 1.0 - av
+    assert loop["beta"] == pytest.approx(0.9 * (1.0 - av), rel=1e-9)
+    d = design(body, **loop)
+    assert d.nuio.certificate.passed and d.pdc.certificate.passed
+    assert loop["alpha"] == pytest.approx(c * LOOP_DESIGN["alpha"], rel=1e-12)  # unchanged
+
+
 def test_cli_defaults_are_the_loop_design_at_the_body_time_scale(tmp_path, capsys):
     from etv_core.parameters import PhysicalParams, as_dict
 
