@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from etv_bringup.report import NOT_REPRODUCED, NOT_TESTABLE, REPRODUCED, STRATEGIES, generate, main
+from etv_bringup.report import generate, main
+from etv_bringup.report_claims import NOT_REPRODUCED, NOT_TESTABLE, REPRODUCED, STRATEGIES
 from etv_bringup.run import CONTROLLERS, build_parser, with_controller
 from etv_bringup.scenario import load_scenario
 from etv_core import contract
