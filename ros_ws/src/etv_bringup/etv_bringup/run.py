@@ -182,7 +182,8 @@ def _node_classes():
 
 
 class _Progress:
-    """Prints simulated time and speed about once a second (to stderr)."""
+    """Prints simulated time and speed about once a second (to stderr), the speed from
+    tick 0 (start-up and the start barrier before it count in neither)."""
 
     def __init__(self, total: float, enabled: bool):
         self.total, self.enabled = total, enabled
@@ -191,6 +192,9 @@ class _Progress:
 
     def __call__(self, sim: float, force: bool = False) -> None:
         now = time.monotonic()
+        if sim <= 0.0:  # not started: the clock starts at tick 0
+            self.t0 = self.last = now
+            return
         if not self.enabled or (now - self.last < 1.0 and not force):
             return
         self.last = now
