@@ -190,10 +190,14 @@ class _Progress:
         self.t0 = time.monotonic()
         self.last = self.t0
 
+    def start(self, t0: float) -> None:
+        """Tick 0 is (or was) at ``t0`` (``time.monotonic()``)."""
+        self.t0 = self.last = t0
+
     def __call__(self, sim: float, force: bool = False) -> None:
         now = time.monotonic()
         if sim <= 0.0:  # not started: the clock starts at tick 0
-            self.t0 = self.last = now
+            self.start(now)
             return
         if not self.enabled or (now - self.last < 1.0 and not force):
             return
@@ -413,6 +417,7 @@ def run_in_process(
             if go is not None:  # every node's tick 0 at once, START_LEAD from now
                 go.go(START_LEAD)
                 t0 += START_LEAD
+            show.start(t0)
             end, never = t0 + scenario.duration, Future()
             while (left := end - time.monotonic()) > 0:
                 executor.spin_until_future_complete(never, timeout_sec=min(SPIN_SLICE, left))
@@ -786,6 +791,7 @@ def run_processes(
             guard(force=True)
             go.go(START_LEAD)  # every node's tick 0 at once
             t0 = time.monotonic() + START_LEAD
+            show.start(t0)
             while time.monotonic() - t0 < scenario.duration:
                 _check_alive(procs)
                 guard()
