@@ -27,6 +27,7 @@ from etv_bringup.metrics import (
     RECOVERY_BAND,
     SETTLING_BAND_FRACTION,
     SETTLING_BAND_MIN,
+    TIME_BASES,
     MetricsError,
     aligned_signals,
     bag_metrics,
@@ -326,10 +327,11 @@ def _add_metric_options(p: argparse.ArgumentParser) -> None:
 def _add_time_base(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--time-base",
-        choices=("auto", "index", "log"),
+        choices=TIME_BASES,
         default="auto",
-        help="index: sample k is tick k (lockstep); log: log_time; "
-        "auto: index when log_time is simulated time (default)",
+        help="index: sample k is tick k (lockstep); publish: when each message was sent "
+        "(publish_time); log: when the recorder got it (log_time); auto: index when "
+        "log_time is simulated time, else publish when every message has one (default)",
     )
 
 

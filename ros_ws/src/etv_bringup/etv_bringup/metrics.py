@@ -260,13 +260,33 @@ def period_stats(times_ns) -> dict | None:
 ANGLE_TOPICS = (contract.REFERENCE, contract.ANGLE)
 
 
+TIME_BASES = ("auto", "index", "publish", "log")
+WALL_BASES = ("publish", "log")
+"""Time bases on the wall clock (realtime runs)."""
+
+
 def time_base(bag, base: str = "auto") -> str:
-    """``index`` (tick k at k/rate: lockstep, log_time is simulated) or ``log`` (log_time)."""
-    if base not in ("auto", "index", "log"):
-        raise MetricsError(f"time base must be auto, index or log, got {base!r}")
+    """``index`` (tick k at k/rate), ``publish`` (each message's publish_time: when its
+    node sent it) or ``log`` (log_time: when the recorder received it). ``auto``: index
+    when log_time is simulated (lockstep), else publish when every message has one (a
+    starved recorder receives in bursts, which log_time would take for the loop's
+    timing), else log."""
+    if base not in TIME_BASES:
+        raise MetricsError(f"time base must be one of {', '.join(TIME_BASES)}, got {base!r}")
     if base != "auto":
         return base
-    return "index" if bag.custom_data.get("log_time_clock") == "ros_time_sim" else "log"
+    if bag.custom_data.get("log_time_clock") == "ros_time_sim":
+        return "index"
+    stamped = all(
+        d.count and int(d.publish_time.min()) > 0
+        for d in bag.topics.values()
+        if d.values is not None and d.count
+    )
+    return "publish" if stamped else "log"
+
+
+def _stamps(d, base: str) -> np.ndarray:
+    return d.publish_time if base == "publish" else d.log_time
 
 
 def sample_period(log_time_ns) -> float | None:
@@ -293,9 +313,9 @@ def aligned_signals(bag, base: str = "auto") -> tuple[np.ndarray, dict[str, np.n
     """Every Float64 topic on one time axis ``t`` [s], the measured angle's.
 
     ``index``: sample k of every topic is tick k, ``t = k * period`` (see
-    :func:`_period`), truncated to the shortest topic. ``log``: ``t`` is the
-    angle's log time from the bag's start; other topics are held (zero-order)
-    onto it.
+    :func:`_period`), truncated to the shortest topic. ``publish`` / ``log``: ``t`` is
+    the angle's publish / log time from the first one of any topic; other topics are
+    held (zero-order) onto it.
     """
     base = time_base(bag, base)
     series = {n: d for n, d in bag.topics.items() if d.values is not None and d.count}
@@ -305,10 +325,11 @@ def aligned_signals(bag, base: str = "auto") -> tuple[np.ndarray, dict[str, np.n
         n = min(d.count for d in series.values())
         t = np.arange(n) * _period(bag)
         return t, {name: d.values[:n] for name, d in series.items()}
-    t0 = bag.start_ns
-    angle = series[contract.ANGLE]
-    t = (angle.log_time - t0) * 1e-9
-    return t, {name: hold((d.log_time - t0) * 1e-9, d.values, t) for name, d in series.items()}
+    t0 = min(int(_stamps(d, base)[0]) for d in series.values())
+    t = (_stamps(series[contract.ANGLE], base) - t0) * 1e-9
+    return t, {
+        name: hold((_stamps(d, base) - t0) * 1e-9, d.values, t) for name, d in series.items()
+    }
 
 
 def _message_figures(bag, base: str) -> dict:
@@ -324,12 +345,13 @@ def _message_figures(bag, base: str) -> dict:
             if base == "index":
                 expected = most
             else:
-                span = (d.log_time[-1] - d.log_time[0]) * 1e-9 if d.count else 0.0
+                stamps = _stamps(d, base)
+                span = (stamps[-1] - stamps[0]) * 1e-9 if d.count else 0.0
                 expected = int(round(span / period)) + 1 if d.count else 0
             entry["expected"] = expected
             entry["missing"] = max(0, expected - d.count)
-            gaps = np.diff(d.log_time) * 1e-9 if d.count > 1 else np.empty(0)
-            entry["gaps"] = int(np.sum(gaps > 1.5 * period)) if base == "log" else None
+            gaps = np.diff(_stamps(d, base)) * 1e-9 if d.count > 1 else np.empty(0)
+            entry["gaps"] = int(np.sum(gaps > 1.5 * period)) if base in WALL_BASES else None
             entry["publish_period"] = period_stats(d.publish_time)
         out[name] = entry
     return out
@@ -364,15 +386,15 @@ def find_perturbation(
     ``etv-run`` in the bag's custom_data, or ``detected`` as a step in
     ``/etv/truth/disturbance`` (only for bags ``etv-run`` did not write).
 
-    A recorded time is the plant's (its tick times the period); on the ``log`` base it
-    becomes the log time of the plant's angle sample of that tick, which a starved
-    realtime plant reaches later than the wall clock does.
+    A recorded time is the plant's (its tick times the period); on a wall-clock base it
+    becomes the time of the plant's angle sample of that tick, which a starved realtime
+    plant reaches later than the wall clock does.
     """
     if given is not None:
         return given, "given"
     if "perturbation_time" in bag.custom_data:
         tp = float(bag.custom_data["perturbation_time"])
-        if base == "log":
+        if base in WALL_BASES:
             k = int(round(tp / _period(bag)))
             return (float(t[k]), "recorded") if k < t.size else (None, "after the run")
         return (tp, "recorded") if t.size and tp < t[-1] else (None, "after the run")
@@ -465,7 +487,7 @@ def bag_metrics(
             timing["realtime_factor"] = result["duration_s"] / (max(wall) * 1e-9)
         angle = bag.topics[contract.ANGLE]
         timing["angle_publish_period"] = period_stats(angle.publish_time)
-        if base == "log" and bag.custom_data.get("log_time_clock", "system") == "system":
+        if base in WALL_BASES and bag.custom_data.get("log_time_clock", "system") == "system":
             lat = (angle.log_time - angle.publish_time) * 1e-9
             timing["angle_latency_mean_s"] = float(np.mean(lat))
             timing["angle_latency_max_s"] = float(np.max(lat))
