@@ -21,6 +21,7 @@ from etv_bringup.metrics import (
     recovery,
     step_response,
 )
+from etv_core import contract
 
 DT = 1e-3
 
@@ -219,3 +220,27 @@ def test_recorded_perturbation_is_the_plant_tick_on_the_log_base():
     assert find_perturbation(bag, t_log, {}, base="log") == (1.0, "recorded")
     assert find_perturbation(bag, np.arange(800) * 1e-3, {}, base="index") == (0.5, "recorded")
     assert find_perturbation(bag, t_log[:400], {}, base="log") == (None, "after the run")
+
+
+def test_realtime_signals_align_on_publish_time_not_on_a_bursty_recorder():
+    """The recorder got the estimate in 100 ms bursts; the estimate was sent every tick
+    and equals the angle: on publish_time (auto) the error is 0, on log_time it is not."""
+    from etv_bringup.metrics import aligned_signals, time_base
+
+    n = 1000
+    pub = 10**9 + np.arange(n, dtype=np.int64) * 1_000_000
+    burst = pub - pub % 100_000_000 + 100_000_000  # received at the end of each 100 ms
+    angle = np.sin(np.arange(n) * 0.01)
+
+    def topic(log):
+        return SimpleNamespace(values=angle, count=n, log_time=log, publish_time=pub)
+
+    bag = SimpleNamespace(
+        custom_data={"log_time_clock": "system"},
+        topics={contract.ANGLE: topic(pub), contract.ESTIMATE_ANGLE: topic(burst)},
+    )
+    assert time_base(bag) == "publish"
+    t, sig = aligned_signals(bag)
+    assert t[0] == 0.0 and np.array_equal(sig[contract.ESTIMATE_ANGLE], angle)
+    _, late = aligned_signals(bag, "log")
+    assert np.max(np.abs(late[contract.ESTIMATE_ANGLE] - angle)) > 0.5
