@@ -404,13 +404,6 @@ def main() -> int:
         )
         off, failed = run_off_design(cases_off, gains, nominal, variants, tuning)
         print(f"off design: {len(off) - 2 - failed} of {len(off) - 2} plants meet every goal")
-        if opts.random_bodies > 0:
-            print(f"== {opts.random_bodies} bodies drawn within +-25 %, seed {opts.body_seed}")
-            bodies = random_bodies(opts.random_bodies, opts.body_seed)
-            drawn, missed_drawn = run_off_design(cases_off, gains, nominal, bodies)
-            print(
-                f"drawn bodies: {len(drawn) - 2 - missed_drawn} of {len(drawn) - 2} meet every goal"
-            )
         lines += [
             "",
             "## Off-design plants (T-S PDC + NUIO, gains for nominal dv-e5)",

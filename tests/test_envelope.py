@@ -72,3 +72,31 @@ def test_a_case_through_etv_run_lockstep_equals_the_pure_cores(tmp_path):
     cores = simulate(scenario, load_gains(result.bag / "gains.yaml"))
     for topic in (contract.VOLTAGE, contract.TRUTH_ANGLE, contract.REFERENCE):
         np.testing.assert_array_equal(bag.topics[topic].values, cores[topic])
+
+
+@pytest.mark.parametrize("level", [0.3, 1.3])
+def test_a_body_stronger_than_designed_does_not_hunt_around_a_hold(gains, level):
+    """The strong motor in a light body (Kt = Kv +20 %, the rest -20 %: 1.9 x the torque
+    per volt of the design) hunts +-3.5 mrad around a hold without the hunting guard
+    (``hunt_cut: 1``); with it the cycle dies and the plate stays within the 1 mrad band."""
+    import dataclasses
+
+    import numpy as np
+
+    from etv_core import contract
+    from etv_core.parameters import load_parameter_set
+    from etv_reference.profiles import Profile
+
+    p = load_parameter_set("dv-e5")
+    body = {n: getattr(p, n) * 1.2 for n in ("Kt", "Kv")}
+    body |= {n: getattr(p, n) * 0.8 for n in ("J", "B", "R", "m1", "D", "Fs")}
+    assert dataclasses.replace(p, **body)  # a valid body
+    case = envelope.Case("hold", "step", Profile(np.array([0.0, 0.8]), np.array([level] * 2)), 0.8)
+    late = {}
+    for cut in (1.0, 0.7):
+        sc = envelope.scenario(case, "ts-pdc", body, {"hunt_cut": cut})
+        sig = envelope.simulate(sc, gains, profile=case.profile)
+        err = np.abs(sig[contract.TRUTH_ANGLE] - sig[contract.REFERENCE])
+        late[cut] = float(err[sig["t"] > 0.5].max())
+    assert late[1.0] > 2e-3  # the limit cycle the guard exists for
+    assert late[0.7] < 1e-3

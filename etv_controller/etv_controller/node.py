@@ -68,6 +68,12 @@ SPECS = {
     "gain_deadband": Spec(
         "T-S law: distance of the learned scale-down from 1 that is ignored", 0.0, 1.0
     ),
+    "hunt_cut": Spec(
+        "T-S law: factor on the friction compensation per reversal of a plate hunting "
+        "around its set point, 1 = off",
+        0.01,
+        1.0,
+    ),
     "adapt": Spec(
         "T-S law: estimate the body's coefficients online and use them (body_estimate)",
         read_only=True,

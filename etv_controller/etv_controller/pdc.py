@@ -47,6 +47,7 @@ import numpy as np
 
 from etv_controller.body_estimate import BodyEstimate
 from etv_controller.braking import BrakingCurve
+from etv_controller.hunting import HuntingGuard
 from etv_controller.reference_ff import ReferenceDerivatives
 from etv_controller.static_gain import StaticGain
 from etv_controller.torque_observer import TorqueObserver
@@ -63,6 +64,10 @@ REST_WINDOW = 5
 EDGE_HOLDOFF = 10
 """[ticks] after a reference edge the integrator waits this long before it may judge the
 plate at rest (the plate needs 2-3 ticks to break away: current rise L/R = 1 ms)."""
+
+
+STUCK = 1e-3
+"""[rad] the angle window within this (2.5 sensor quanta): the plate is stuck."""
 
 
 VELOCITY_SIGN = 0.3
@@ -109,6 +114,7 @@ class ControllerConfig:
     fallback_ticks: int = 10  # consecutive rejected ticks before the safe 0 V command
     gain_rate: float = 0.8  # T-S law: step of the learned motor-gain ratio per hold, 0 = off
     gain_deadband: float = 0.05  # the learned ratio's distance from 1 ignored (friction scatter)
+    hunt_cut: float = 0.7  # T-S law: friction compensation's factor per reversal of a hunt, 1 = off
     adapt: bool = True  # T-S law: estimate the body's coefficients online and use them
     eso_bandwidth: float = 300.0  # T-S law: torque observer's triple pole [1/s], 0 = off
     eso_zone: float = 0.01  # T-S law: |y_d - x_hat_1| beyond which its velocity is used [rad]
@@ -138,6 +144,7 @@ class ControllerConfig:
             "v_supply",
             "gain_rate",
             "gain_deadband",
+            "hunt_cut",
             "eso_bandwidth",
             "eso_zone",
         ):
@@ -151,6 +158,8 @@ class ControllerConfig:
                 raise ParameterError(f"{name} must be a finite number >= 0, got {v!r}")
         if self.v_supply <= 0:
             raise ParameterError("v_supply must be > 0")
+        if not 0.0 < self.hunt_cut <= 1.0:
+            raise ParameterError(f"hunt_cut must be within (0, 1], got {self.hunt_cut!r}")
         if self.gain_rate > 1:
             raise ParameterError(f"gain_rate must be within [0, 1], got {self.gain_rate!r}")
         if isinstance(self.pid_omega, bool) or not (
@@ -205,6 +214,7 @@ class PDCController:
         self.u = 0.0
         self.rejected = 0
         self._gain = StaticGain(config.gain_rate, config.gain_deadband)
+        self._hunt = HuntingGuard(config.hunt_cut)
         self._hold: tuple[float, bool] | None = None  # (static feed-forward, a hold to learn
         # from) of the last tick
         self._lam = plate.lam
@@ -238,6 +248,7 @@ class PDCController:
         self.z = 0.0
         self.u = 0.0
         self._gain.g = 1.0
+        self._hunt.reset()
         self._hold = None
         self._ref.reset()
         self._braking.armed = False
@@ -315,10 +326,15 @@ class PDCController:
             self.z = 0.0
             self._since_edge = 0
             self._braking.edge()
+            self._hunt.edge()
         self._since_edge += 1
         if not self.config.reference_feedforward:
             v, a = 0.0, 0.0
         resting = self._at_rest(x1, dt)
+        window = self._angles
+        self._hunt.update(
+            y_d - x1, v == 0.0, len(window) > REST_WINDOW and max(window) - min(window) <= STUCK
+        )
         if self._eso is not None:
             self._eso.update(dt, x1, self.u, self._preload(x1))
             if abs(y_d - x1) > self.config.eso_zone:  # far from the set point: unbiased velocity
@@ -337,7 +353,7 @@ class PDCController:
         )
         band = self.config.friction_band
         if v == 0.0 and band > 0.0:  # at rest the friction offsets cancel: push through stiction
-            u_ff += mu / b * min(max((y_d - x1) / band, -1.0), 1.0)
+            u_ff += self._hunt.scale * mu / b * min(max((y_d - x1) / band, -1.0), 1.0)
         u = self._gain.applied() * (u_fb + u_ff) + self.z
         rest = resting and self._since_edge > EDGE_HOLDOFF
         if rest or v != 0.0 or abs(y_d - x1) >= self.config.integral_zone:  # not on approach

@@ -1,0 +1,79 @@
+"""The friction compensation's scale, cut when the plate hunts around its set point.
+
+At rest the tracking law pushes through stiction with ``c sat(e / band)``, ``c = mu/b``
+in volts of the design's motor. On a body with more torque per volt (or less friction)
+than the design, ``c`` exceeds the friction ``f`` it meets. The loop switches the relay
+``tau`` late (sampling, the current's ``L/R``, the estimate), so over a cycle
+``x = A sin(w t)`` about the set point the relay's first harmonic has a part
+``(4 c / pi A) sin(w tau)`` in phase with the velocity, against Coulomb friction's
+``(4 f / pi A)``: a limit cycle wherever ``c sin(w tau) > f`` in the body's volts
+(describing function; both scale as ``1/A``, so no amplitude is safe). Seeded bodies with
+1.2-1.3 x the torque per volt hunt +-1.5 mrad with a 15 ms period (``docs/CONTROL.md``).
+
+A hunting plate says so itself: it reverses across the set point by more than the sensor
+can confuse (``REVERSAL``, beyond ``+-1 mrad`` on both sides) in excursions no larger than
+the relay's own range (``NEAR``, ``c / K1 = 4 mrad``: beyond it the linear loop dominates),
+``CHAIN`` times in a row. The certified loop decays 99 % a half cycle, and an arrival
+that rings once or twice is friction's, not a cycle's: on the design's off-design plants
+and seeded bodies the chains are 0-3 long where nothing hunts and 6-9 where it does.
+From the ``CHAIN``-th reversal on, each multiplies the scale by ``cut`` (down to
+``FLOOR``) until the cycle dies. A plate stuck beyond ``STALL_ERROR`` for ``STALL`` ticks
+(the compensation now too weak to break it away) divides it by ``cut`` again (up to 1):
+the scale settles between hunting and stalling. It persists across edges (a property of
+the body, as the learned static gain); a plate that never hunts keeps 1, the law of before.
+"""
+
+from __future__ import annotations
+
+REVERSAL = 8e-4
+"""[rad] an excursion beyond this (2.5 sensor quanta, 5 noise deviations) is the plate's."""
+NEAR = 4e-3
+"""[rad] excursions larger than this are the linear loop's, not the relay's (mu / (b K1))."""
+CHAIN = 4
+"""Alternating near excursions in a row that make a cycle."""
+FLOOR = 0.5
+"""Smallest scale: with it the nominal body still stalls within 1 mrad of the set point
+(``F / (s F / band + K1) <= 1 mrad`` needs ``s >= 0.38``)."""
+STALL = 10
+"""[ticks] a plate stuck this long beyond ``STALL_ERROR`` needs more compensation."""
+STALL_ERROR = 5e-4
+"""[rad] the compensation's ramp (``friction_band``): beyond it the plate already gets all of
+the scaled compensation."""
+
+
+class HuntingGuard:
+    """``update(e, holding, stuck)`` each tick; ``scale`` multiplies the compensation."""
+
+    def __init__(self, cut: float):
+        self.cut = float(cut)
+        self.reset()
+
+    def reset(self) -> None:
+        self.scale = 1.0
+        self.edge()
+
+    def edge(self) -> None:
+        """A new set point: its first excursion is the approach, not a reversal."""
+        self._side = 0  # side of the set point the plate was last seen beyond REVERSAL
+        self._peak = 0.0  # largest |e| since it got there
+        self._chain = 0  # reversals in a row, each ending an excursion within NEAR
+        self._stuck = 0  # ticks stuck beyond STALL_ERROR
+
+    def update(self, e: float, holding: bool, stuck: bool) -> None:
+        """One tick: the angle error ``e``; ``holding``: the reference is at rest;
+        ``stuck``: the angle has not moved over the last ticks."""
+        if not holding:
+            self.edge()
+            return
+        side = 1 if e > REVERSAL else (-1 if e < -REVERSAL else 0)
+        if side and side != self._side:
+            if self._side:  # a reversal: it ends the excursion on the other side
+                self._chain = self._chain + 1 if self._peak < NEAR else 0
+                if self._chain >= CHAIN:
+                    self.scale = max(self.scale * self.cut, FLOOR)
+            self._side, self._peak = side, 0.0
+        self._peak = max(self._peak, abs(e))
+        self._stuck = self._stuck + 1 if stuck and abs(e) > STALL_ERROR else 0
+        if self._stuck >= STALL:
+            self.scale = min(self.scale / self.cut, 1.0)
+            self._stuck = 0
