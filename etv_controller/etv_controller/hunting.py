@@ -8,29 +8,30 @@ than the design, ``c`` exceeds the friction ``f`` it meets. The loop switches th
 ``(4 c / pi A) sin(w tau)`` in phase with the velocity, against Coulomb friction's
 ``(4 f / pi A)``: a limit cycle wherever ``c sin(w tau) > f`` in the body's volts
 (describing function; both scale as ``1/A``, so no amplitude is safe). Seeded bodies with
-1.2-1.3 x the torque per volt hunt +-1.5 mrad with a 15 ms period (``docs/CONTROL.md``).
+1.2-1.3 x the torque per volt hunt +-1.3 mrad with a 15 ms period (``docs/CONTROL.md``).
 
 A hunting plate says so itself: it reverses across the set point by more than the sensor
-can confuse (``REVERSAL``, beyond ``+-1 mrad`` on both sides) in excursions no larger than
-the relay's own range (``NEAR``, ``c / K1 = 4 mrad``: beyond it the linear loop dominates),
-``CHAIN`` times in a row. The certified loop decays 99 % a half cycle, and an arrival
-that rings once or twice is friction's, not a cycle's: on the design's off-design plants
-and seeded bodies the chains are 0-3 long where nothing hunts and 6-9 where it does.
-From the ``CHAIN``-th reversal on, each multiplies the scale by ``cut`` (down to
-``FLOOR``) until the cycle dies. A plate stuck beyond ``STALL_ERROR`` for ``STALL`` ticks
-(the compensation now too weak to break it away) divides it by ``cut`` again (up to 1):
-the scale settles between hunting and stalling. It persists across edges (a property of
-the body, as the learned static gain); a plate that never hunts keeps 1, the law of before.
+can fake (``REVERSAL``: from beyond ``-0.8`` to beyond ``+0.8 mrad`` or back) in
+excursions no larger than the relay's own range (``NEAR``, ``c / K1 = 4 mrad``: beyond it
+the linear loop dominates), ``CHAIN`` times in a row. The certified loop decays 99 % a
+half cycle, and an arrival that rings a few times is friction's, not a cycle's: on the
+listed off-design plants and two seeds of bodies the longest runs are 0-3 where nothing
+hunts and 5-9 where it does. From the ``CHAIN``-th reversal on, each multiplies the scale
+by ``cut`` (down to ``FLOOR``) until the cycle dies. A plate stuck beyond ``STALL_ERROR``
+for ``STALL`` ticks (the compensation now too weak to break it away) divides it by ``cut``
+again (up to 1): the scale settles between hunting and stalling. It persists across edges
+(a property of the body, as the learned static gain); a plate that never hunts keeps 1,
+the law of before.
 """
 
 from __future__ import annotations
 
 REVERSAL = 8e-4
-"""[rad] an excursion beyond this (2.5 sensor quanta, 5 noise deviations) is the plate's."""
+"""[rad] an excursion beyond this (2 sensor quanta, 4 noise deviations) is the plate's."""
 NEAR = 4e-3
 """[rad] excursions larger than this are the linear loop's, not the relay's (mu / (b K1))."""
 CHAIN = 4
-"""Alternating near excursions in a row that make a cycle."""
+"""Reversals in a row, each ending an excursion within ``NEAR``, that make a cycle."""
 FLOOR = 0.5
 """Smallest scale: with it the nominal body still stalls within 1 mrad of the set point
 (``F / (s F / band + K1) <= 1 mrad`` needs ``s >= 0.38``)."""

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from etv_controller.hunting import CHAIN, FLOOR, NEAR, REVERSAL, STALL, HuntingGuard
+from etv_controller.hunting import CHAIN, FLOOR, NEAR, STALL, HuntingGuard
 from etv_controller.pdc import ControllerConfig
 from etv_core.errors import ParameterError
 
