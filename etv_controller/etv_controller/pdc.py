@@ -19,7 +19,9 @@ Strategies:
   window instead of the estimate, which drifts at rest when the plant is off design.
   Feedback, feed-forward and friction compensation are scaled down by a ratio learned at
   holds when the body needs less voltage than the model (a stronger motor:
-  :mod:`etv_controller.static_gain`). With ``adapt`` the law estimates the body online
+  :mod:`etv_controller.static_gain`); the friction compensation also by a scale a plate
+  that hunts around its set point cuts (:mod:`etv_controller.hunting`). With ``adapt``
+  the law estimates the body online
   (:mod:`etv_controller.body_estimate`) and uses the estimate in the feed-forward
   (``a21, av, b, c``, the preload at the estimated limp-home side), the friction
   compensation (``mu / b``), the feedback's scale (``b / b_hat``: the certified ``b K``)
