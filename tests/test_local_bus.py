@@ -2,7 +2,7 @@
 process ignore its own endpoints once, at its first participant): local delivery without
 an executor, other participants still served through DDS, the command authority still
 telling the owner's messages from a local intruder's, a deferred publisher's DDS send
-after its chain's."""
+after its chain's, held sends at the release."""
 
 from __future__ import annotations
 
@@ -108,6 +108,27 @@ out["deferred_order"] = [
     len(urgent),
 ]
 
+# held (a realtime period of TimerDispatch): nothing goes to DDS before the release, then
+# the others' sends, the deferred last
+for kind in stamps:
+    stamps[kind].clear()
+bus.hold()
+publish_float(late, 5.0)  # deferred; its local delivery publishes 1000 (+ its 1st byte) on pub
+publish_float(pub, 2000.0)
+held_local = loop._latest[contract.VOLTAGE]  # delivered in the process at once
+released = time.time_ns()
+bus.release()
+end = time.monotonic() + 10
+while (len(stamps["urgent"]) < 2 or not stamps["deferred"]) and time.monotonic() < end:
+    executor.spin_once(timeout_sec=0.01)
+out["held"] = [
+    held_local,
+    [v for _, v in stamps["urgent"]],
+    [v for _, v in stamps["deferred"]],
+    all(t >= released for t, _ in stamps["urgent"] + stamps["deferred"]),
+    max(t for t, _ in stamps["urgent"]) <= min(t for t, _ in stamps["deferred"]),
+]
+
 intruder = rclpy.create_node("intruder", context=ctx)
 bad = intruder.create_publisher(Float64, topic, topic_qos())
 bus.attach(bad)
@@ -149,5 +170,7 @@ def test_local_bus_delivers_in_process_and_keeps_dds_and_the_authority(tmp_path)
     # a deferred publish goes to DDS after the publish its local delivery made, before
     # the next chain's
     assert out["deferred_order"] == [[True] * 3, [True] * 2, 3]
+    # held sends leave at the release only, the deferred one last; local delivery is inline
+    assert out["held"] == [2000.0, [1000.0, 2000.0], [5.0], True, True]
     assert out["after_intruder"] == 1 and out["rejected"] == 3  # the intruder's dropped
     assert out["latest"] == 7.0  # the owner's command followed

@@ -44,7 +44,7 @@ def main(argv: list[str] | None = None) -> int:
     from rclpy.signals import SignalHandlerOptions
 
     from etv_bringup.run import _node_classes, _to_ros_params, namespace_args, resolved_waited
-    from etv_ros.entry import make_executor, spin_while
+    from etv_ros.entry import make_executor, settle_heap, spin_while
     from etv_ros.local_bus import LocalBus, ignoring_local_endpoints
 
     stop = []
@@ -81,6 +81,7 @@ def main(argv: list[str] | None = None) -> int:
         executor = make_executor(ctx)
         for node in nodes:
             executor.add_node(node)
+        settle_heap()
         spin_while(executor, lambda: ctx.ok() and not stop)
     except (ValueError, OSError, KeyError, TypeError) as exc:
         print(f"error: {exc}", file=sys.stderr)

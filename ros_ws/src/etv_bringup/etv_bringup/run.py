@@ -60,6 +60,10 @@ BYTES_PER_MESSAGE = 62  # measured: a 3 s realtime bag held 33962 messages in 2.
 GUARD_SETTLE = 0.2  # [s] discovery window before tick 0 for another run's publishers
 GUARD_PERIOD = 0.1  # [s] the domain is checked for foreign publishers this often
 START_LEAD = 0.1  # [s] realtime, two and many: tick 0 this long after the go (every process has it)
+REALTIME_SWITCH_INTERVAL = 0.0002
+"""[s] Python's GIL switch interval during a realtime run in this process (default 5 ms):
+how long the nodes' timer waits at most for the recorder's thread, which holds the GIL
+for 0.3-0.5 ms each poll (a third of the plant's lateness in ``--processes two``)."""
 
 
 class RunError(RuntimeError):
@@ -284,7 +288,7 @@ def run_in_process(
 
     from etv_bag.recorder_node import LOCKSTEP_POLL_PERIOD, POLL_PERIOD, Recorder
     from etv_ros.clock_master import ClockMaster
-    from etv_ros.entry import make_executor
+    from etv_ros.entry import make_executor, settle_heap
     from etv_ros.local_bus import LocalBus
 
     ctx = Context()
@@ -393,6 +397,7 @@ def run_in_process(
                 _wait_reported(executor, go, len(params), deadline, far)
             guard = _DomainGuard(master, scenario, domain_id, recorder)
             guard.settle(executor)
+            settle_heap()
             t0, cpu0 = time.monotonic(), time.process_time()
             ticks = _drive_lockstep(
                 executor, master, show, alive, guard=guard, explain=lambda: _intruders(nodes)
@@ -405,16 +410,22 @@ def run_in_process(
                 _wait_reported(executor, go, len(params), deadline, far)
             guard = _DomainGuard(recorder, scenario, domain_id, recorder)
             guard.settle(executor)
+            settle_heap()
             t0, cpu0 = time.monotonic(), time.process_time()
             if go is not None:  # every node's tick 0 at once, START_LEAD from now
                 go.go(START_LEAD)
                 t0 += START_LEAD
             end, never = t0 + scenario.duration, Future()
-            while (left := end - time.monotonic()) > 0:
-                executor.spin_until_future_complete(never, timeout_sec=min(SPIN_SLICE, left))
-                alive()
-                guard()
-                show(time.monotonic() - t0)
+            switch = sys.getswitchinterval()
+            sys.setswitchinterval(REALTIME_SWITCH_INTERVAL)  # the recorder's thread yields sooner
+            try:
+                while (left := end - time.monotonic()) > 0:
+                    executor.spin_until_future_complete(never, timeout_sec=min(SPIN_SLICE, left))
+                    alive()
+                    guard()
+                    show(time.monotonic() - t0)
+            finally:
+                sys.setswitchinterval(switch)
             ticks = None
         wall, cpu = time.monotonic() - t0, time.process_time() - cpu0
         cpu_used: float | None = None if far else cpu  # this process's alone would mislead

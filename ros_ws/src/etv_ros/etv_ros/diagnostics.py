@@ -58,9 +58,16 @@ class Health:
         )
 
     def maybe_publish(self, tick: int) -> None:
-        """Publish every ``rate_ticks`` ticks (and on tick 0)."""
+        """Publish every ``rate_ticks`` ticks (and on tick 0); in realtime on a shared timer
+        after the period's ticks (:meth:`etv_ros.timer_dispatch.TimerDispatch.defer`)."""
         if tick % self._every == 0:
-            self.publish()
+            from etv_ros.timer_dispatch import TimerDispatch
+
+            dispatch = TimerDispatch.running(self._node.context)
+            if dispatch is not None:
+                dispatch.defer(self.publish)
+            else:
+                self.publish()
 
     def publish(self) -> None:
         msg = DiagnosticArray()

@@ -47,6 +47,7 @@ def run_node(
     node = None
     try:
         node = make_node(rclpy.utilities.remove_ros_args(argv)[1:])
+        settle_heap()
         if spin is not None:
             spin(node, lambda: rclpy.ok() and not stop)
         else:
@@ -131,6 +132,16 @@ def parameter_help(make_node: Callable, names: list[str]) -> str:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown(context=ctx)
+
+
+def settle_heap() -> None:
+    """Collect, then freeze what start-up left (``gc.freeze``: imports, cores, design), so
+    the collector's full passes during the run walk only what the run allocates: a full
+    pass over the start-up heap of ``etv-run`` took 40-80 ms, tens of realtime periods."""
+    import gc
+
+    gc.collect()
+    gc.freeze()
 
 
 def spin_while(executor, running, slice_sec: float = 0.1) -> None:

@@ -25,7 +25,12 @@ publishers to the process's own subscribers directly:
   only a recorder or a tool reads it there) sends to DDS after the chain, so the sends
   another process's nodes wait for go first (``etv-run --processes two``: the far
   process's estimates and reference leave after its command; the next tick's plant then
-  runs while they are sent).
+  runs while they are sent);
+* between :meth:`LocalBus.hold` and :meth:`LocalBus.release` (a realtime period of
+  :class:`etv_ros.timer_dispatch.TimerDispatch`) every DDS send waits for the release:
+  the period's ticks run first, then the sends (the others first, the deferred last). A
+  send to another process costs 60-220 us of wall time here (waking its reader); held, it
+  no longer delays the ticks after it in the period.
 """
 
 from __future__ import annotations
@@ -121,6 +126,8 @@ class LocalBus:
         self._subscribers: dict[str, list[Deliver]] = {}
         self._pending: deque = deque()
         self._deferred: deque = deque()  # (handle, data): DDS sends for the end of the chain
+        self._held: deque = deque()  # (handle, data): DDS sends for the release
+        self._holding = False
         self._draining = False
         self.delivered = 0
 
@@ -139,7 +146,7 @@ class LocalBus:
 
         subscribers = self._subscribers.setdefault(publisher.topic_name, [])
         handle, pending, count = publisher.handle, self._pending, [0]
-        deferred = self._deferred
+        deferred, held = self._deferred, self._held
         remote = [0, 0]  # publishes until the next look; other processes' readers at the last
         wall = time.time_ns
 
@@ -152,6 +159,8 @@ class LocalBus:
             if remote[1]:
                 if defer:  # sent by the drain below, or by the chain's that runs now
                     deferred.append((handle, data))
+                elif self._holding:
+                    held.append((handle, data))
                 else:
                     with handle:
                         handle.publish_raw(data)
@@ -174,10 +183,24 @@ class LocalBus:
                 deliver, data, info = pending.popleft()
                 deliver(data, info)
                 self.delivered += 1
-            deferred = self._deferred
-            while deferred:
-                handle, data = deferred.popleft()
-                with handle:
-                    handle.publish_raw(data)
+            if not self._holding:
+                self._send(self._deferred)
         finally:
             self._draining = False
+
+    def hold(self) -> None:
+        """Keep every DDS send for :meth:`release`."""
+        self._holding = True
+
+    def release(self) -> None:
+        """Send what was kept since :meth:`hold`: the others' first, the deferred last."""
+        self._holding = False
+        self._send(self._held)
+        self._send(self._deferred)
+
+    @staticmethod
+    def _send(queue: deque) -> None:
+        while queue:
+            handle, data = queue.popleft()
+            with handle:
+                handle.publish_raw(data)

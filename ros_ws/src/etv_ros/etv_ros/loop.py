@@ -168,6 +168,12 @@ class TickLoop:
             if bus is not None:
                 bus.subscribe(sub.topic_name, local)
         self._timer = None
+        self.dispatch = None  # realtime on a bus: the process's shared timer, our place in it
+        if bus is not None and not lockstep:
+            from etv_ros.timer_dispatch import TimerDispatch
+
+            self.dispatch = TimerDispatch.of(node.context, self.period)
+            self._slot = self.dispatch.reserve()
         readers = ""
         if node.has_parameter(start_gate.PARAMETER):
             readers = node.get_parameter(start_gate.PARAMETER).value
@@ -186,12 +192,8 @@ class TickLoop:
         """The realtime timer, on the steady clock: no jumps of the system clock in the
         schedule; on a :class:`etv_ros.local_bus.LocalBus`, the process's shared one
         (:class:`etv_ros.timer_dispatch.TimerDispatch`)."""
-        from etv_ros.local_bus import LocalBus
-
-        if LocalBus.of(self._node.context) is not None:
-            from etv_ros.timer_dispatch import TimerDispatch
-
-            self._timer = TimerDispatch.join(self._node, self.period, self._on_timer)
+        if self.dispatch is not None:
+            self._timer = self.dispatch.join(self._node, self._slot, self._on_timer)
         else:
             from rclpy.clock import Clock, ClockType
 
