@@ -22,6 +22,9 @@ then reads the bag and prints:
   recorder takes from its publisher in the same process, ``Recorder.tap``, where the
   delivery to a subscriber is queued at the publish). p50/p99/max over the run after its
   first second;
+* safety: the largest fault, fallback and watchdog counters any node reported (a run of
+  the fault-free paper scenario must raise none, with ``--hog`` too: a late tick is not a
+  sensor fault) and how the loop degraded (ticks on a stale estimate or command);
 * messages published versus recorded per topic, and messages lost (gaps in the
   publishers' sequence numbers seen by the recorder). With ``--processes one`` the
   published counts are exact (every node publishes once per tick; counted when the run
@@ -61,6 +64,30 @@ def last_statuses(bag) -> dict[str, dict]:
     for msg in bag.topics[contract.DIAGNOSTICS].messages:
         for s in msg.status:
             out[s.name] = {"message": s.message, **{kv.key: kv.value for kv in s.values}}
+    return out
+
+
+FAULT_KEYS = ("sensor_fault", "monitor.fault", "fallbacks", "watchdog_trips")
+"""Safety findings that a late tick must not raise (the observer's sensor fault, the
+controller's level-2 monitor fault and fallbacks, the plant's watchdog)."""
+DEGRADED_KEYS = ("stale_estimate_ticks", "command_timeout_ticks", "watchdog_ticks")
+"""How the loop degraded (the controller held a stale estimate, the plant a stale command)."""
+
+
+def safety_counts(bag) -> dict[str, int]:
+    """The largest value of each :data:`FAULT_KEYS` and :data:`DEGRADED_KEYS` counter over
+    every node's every ``/diagnostics`` report (a fault that cleared before the end counts)."""
+    from etv_core import contract
+
+    out = dict.fromkeys(FAULT_KEYS + DEGRADED_KEYS, 0)
+    for msg in bag.topics[contract.DIAGNOSTICS].messages:
+        for s in msg.status:
+            for kv in s.values:
+                if kv.key in out:
+                    try:
+                        out[kv.key] = max(out[kv.key], int(float(kv.value)))
+                    except ValueError:
+                        pass
     return out
 
 
@@ -229,6 +256,12 @@ def main(argv=None) -> int:
                 short += max(0, pub - rec)
             print(f"  {topic:<28}{str(pub):>24}{rec:10d}{lost.get(topic, 0):6d}")
         total_lost = sum(lost.values()) + short
+        safety = safety_counts(bag)
+        false_faults = sum(safety[k] for k in FAULT_KEYS)
+        print(
+            "  safety (largest over every report): "
+            + ", ".join(f"{k} {v}" for k, v in safety.items())
+        )
         bare_pct = miss_pct(bare_summary) if bare_summary is not None else float("nan")
         print(
             f"goals: worst node's deadline misses <= {GOAL_MISS_RATIO:g} x the bare timer's: "
@@ -237,7 +270,8 @@ def main(argv=None) -> int:
             f"p99 jitter <= {GOAL_JITTER_P99_US:g} us: "
             f"{'met' if worst_p99 <= GOAL_JITTER_P99_US else 'NOT met'} (worst {worst_p99:.0f} us);"
             f" recorded messages lost: {total_lost} "
-            f"({'met' if total_lost == 0 else 'NOT met'})"
+            f"({'met' if total_lost == 0 else 'NOT met'}); no fault, fallback or watchdog "
+            f"from late ticks: {'met' if false_faults == 0 else 'NOT met'}"
         )
     finally:
         if tmp is not None:
