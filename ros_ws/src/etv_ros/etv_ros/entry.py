@@ -137,7 +137,8 @@ def parameter_help(make_node: Callable, names: list[str]) -> str:
 def settle_heap() -> None:
     """Collect, then freeze what start-up left (``gc.freeze``: imports, cores, design), so
     the collector's full passes during the run walk only what the run allocates: a full
-    pass over the start-up heap of ``etv-run`` took 40-80 ms, tens of realtime periods."""
+    pass over the start-up heap of ``etv-run`` (about 46 000 objects) took 40-120 ms at
+    load 11, tens of realtime periods; after the freeze, under 0.1 ms."""
     import gc
 
     gc.collect()
