@@ -24,16 +24,39 @@ steps change (overshoot 0.04 -> 0.02 %, steady-state mean 0.14 -> 0.09 mrad). Al
 for the current's ``L / R`` too (one tick plus 1 ms on dv-e5) braked seed 1 earlier still
 but changed dv-e5's fastest approaches and, through where the plate then rests in its
 stiction band, the paper scenario's knock recovery (70 -> 72 ms): not kept.
+
+**Strongly damped bodies: a switching-curve law.** Following the line from speed ``v``
+needs the deceleration ``v / ratio`` (``ratio = K2 / K1``), of which the damping gives ``k v``
+at 0 V; from the body's top speed ``b V / k`` the line therefore asks for at most
+``reach V``, ``reach = 1 / (k ratio) - 1`` (:attr:`BrakingCurve.reach`; 1.64 on dv-e5). Where
+``reach < 1`` the line never brakes at the supply: it leaves saturation far before the
+body's curve and approaches along its own exponential (seed 3 of the loop benchmark: at
+most -4 V, 1.5 x floor on 0.3 rad). For such a design (``switching``) a move to a new set
+point is instead driven at the supply until the body's braking curve, with the current's
+lag ``L / R`` and one tick of delay (``d(v) + v (dt + L/R) <= far``), and from then on the
+command slides on the curve at :data:`AUTHORITY` of the supply, judged on the state
+predicted ``dt + L/R`` ahead with the current the law's own commands have built (its lag
+modelled as in the torque observer): ``u_fb = (V / SLIDE_BAND) (v_c(e_p) - v_p)``. Inside
+the box the linear law as before; on every design with ``reach >= 1`` (dv-e5, and every
+envelope plant, which run dv-e5's design) the law is the one above, bit for bit.
 """
 
 from __future__ import annotations
 
 import math
 
+from etv_core.parameters import as_parameter_set
+
+AUTHORITY = 0.9
+"""Fraction of the supply the switching curve plans its braking with (the rest corrects)."""
+SLIDE_BAND = 1.0
+"""[rad/s] speed error off the switching curve over which the command spans the supply."""
+
 
 class BrakingCurve:
-    """``error(e, x2, y_d, dt)``: the error the linear feedback sees (``e = y_d - x1``);
-    armed by :meth:`edge` (a new set point), disarmed once the plate is inside the box."""
+    """``error(e, x2, y_d, dt, u_prev)``: the error the linear feedback sees (``e = y_d -
+    x1``; ``u_prev`` the law's last command); armed by :meth:`edge` (a new set point),
+    disarmed once the plate is inside the box."""
 
     def __init__(self, gains, v_supply: float, box: float):
         k = gains.K[:, 0, :].mean(axis=0)
@@ -43,10 +66,20 @@ class BrakingCurve:
         self.plate = gains.reduced_params()
         self.box = float(box)
         self.armed = False
+        self.k1, self.v_supply = float(k[0]), float(v_supply)
+        self.b = abs(float(gains.B[0, 1, 0]))
+        body = as_parameter_set(gains.params)
+        self.tau = body.L / body.R  # the current's lag
+        kr = self.k * self.ratio
+        self.reach = 1.0 / kr - 1.0 if kr > 0.0 else math.inf
+        self.switching = self.reach < 1.0
+        self.braking = False  # switching: past the switch of this move
+        self.current = 0.0  # [V] the command through the current's lag
 
     def edge(self) -> None:
         """A reference edge: the move to the new set point is shaped until it reaches the box."""
         self.armed = True
+        self.braking = False
 
     def spring(self, x: float) -> float:
         """Spring and preload acceleration at ``x`` [rad/s^2]."""
@@ -69,7 +102,10 @@ class BrakingCurve:
                 break
         return v
 
-    def error(self, e: float, x2: float, y_d: float, dt: float) -> float:
+    def error(self, e: float, x2: float, y_d: float, dt: float, u_prev: float = 0.0) -> float:
+        if self.switching:
+            lag = math.exp(-dt / self.tau) if self.tau > 0.0 else 0.0
+            self.current = u_prev + (self.current - u_prev) * lag
         far = abs(e) - self.box
         if far <= 0.0:
             self.armed = False
@@ -80,5 +116,24 @@ class BrakingCurve:
         if brake <= 0.0:
             return e
         v_in = self.box / self.ratio  # the linear law's own braking speed at the box's edge
+        if self.switching:
+            return s * self._switching(far, abs(x2), s, brake, v_in, dt, y_d)
         v_c = self.stop_speed(far + self.distance(v_in, brake, dt), brake, dt)
         return s * min(abs(e), self.ratio * v_c)
+
+    def _switching(
+        self, far: float, v: float, s: float, brake: float, v_in: float, dt: float, y_d: float
+    ) -> float:
+        """The error magnitude of the switching-curve law (``reach < 1``): at the supply until
+        the curve (with the lag ``dt + L/R``), then sliding on it at :data:`AUTHORITY`."""
+        late = dt + self.tau
+        if not self.braking:
+            if v < self.stop_speed(far + self.distance(v_in, brake, late), brake, late):
+                return self.ratio * v + 2.0 * self.v_supply / self.k1  # u_fb = 2 V: drive
+            self.braking = True
+        acc = s * self.b * self.current - self.k * v + self.drive - brake
+        v_p = max(v + acc * late, 0.0)  # the state the command now acts on
+        e_p = max(far - 0.5 * (v + v_p) * late, 0.0)
+        planned = brake - (1.0 - AUTHORITY) * self.drive
+        v_c = self.stop_speed(e_p + self.distance(v_in, planned), planned)
+        return self.ratio * v + self.v_supply / (SLIDE_BAND * self.k1) * (v_c - v_p)

@@ -325,7 +325,7 @@ class PDCController:
                 x2 = self._eso.x[1]
         if resting and v == 0.0:  # the angle's own rate: the NUIO's drifts at rest off design
             x2 = (self._angles[-1] - self._angles[0]) / (REST_WINDOW * dt)
-        e1 = y_d - x1 if v != 0.0 else self._braking.error(y_d - x1, x2, y_d, dt)
+        e1 = y_d - x1 if v != 0.0 else self._braking.error(y_d - x1, x2, y_d, dt, self.u)
         u_fb = -self._gain_times(x1, x2, -e1, x2 - v) * self._b / b
         x10 = self._x10 if self._est is None else self._est.x10_hat
         # the preload where the plate is, friction along r'
