@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import pytest
@@ -66,3 +67,89 @@ def test_only_moves_to_a_new_set_point_are_shaped(curve):
     assert curve.error(0.3, 30.0, 0.8, DT) == 0.3  # knocked away: not shaped
     curve.edge()
     assert curve.error(0.3, 30.0, 0.8, DT) < 0.3
+
+
+@pytest.fixture
+def damped(tmp_path):
+    """dv-e5 with 5.7 x its viscous damping (``av`` -50.8 -> -70.4 1/s, reach 0.84): a body
+    whose linear line never brakes at the supply, as seeds 2, 3, 7, 11 of the loop benchmark."""
+    from etv_core.parameters import PhysicalParams, as_dict
+
+    body = dataclasses.replace(PhysicalParams(), B=0.05)
+    path = tmp_path / "damped.yaml"
+    values = "".join(f"    {k}: {v!r}\n" for k, v in as_dict(body).items())
+    path.write_text("/**:\n  ros__parameters:\n    model: physical\n" + values)
+    c = BrakingCurve(loop_gains(str(path)), 12.0, BOX)
+    c.edge()
+    return c
+
+
+def test_reach_says_whether_the_line_ever_brakes_at_the_supply(curve, damped):
+    """``reach = 1 / (k K2/K1) - 1``: the share of the supply the line asks for from the body's
+    top speed ``b V / k`` (spring and friction aside)."""
+    for c in (curve, damped):
+        top = c.drive / c.k
+        asked = (top / c.ratio - c.k * top) / c.b  # the line's deceleration less the damping's
+        assert asked / c.v_supply == pytest.approx(c.reach, rel=1e-12)
+    assert curve.reach == pytest.approx(1.64, abs=0.01) and not curve.switching
+    assert damped.reach == pytest.approx(0.84, abs=0.01) and damped.switching
+
+
+def test_the_closed_form_stopping_distance_is_the_bodys(damped):
+    """``d(v)`` against a numerical integration of ``v' = -k v - a`` to rest."""
+    from scipy.integrate import solve_ivp
+
+    for v0 in (2.0, 10.0, 20.0):
+        for a in (500.0, 1600.0):
+            rest = solve_ivp(
+                lambda t, y: [y[1], -damped.k * y[1] - a],
+                (0.0, 1.0),
+                [0.0, v0],
+                events=lambda t, y: y[1],
+                rtol=1e-11,
+                atol=1e-13,
+            )
+            assert damped.distance(v0, a) == pytest.approx(rest.y_events[0][0][0], rel=1e-7)
+
+
+def u_fb(c, seen: float, v: float) -> float:
+    return c.k1 * seen - c.ratio * c.k1 * v
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+@pytest.mark.parametrize("v", [5.0, 10.0, 15.0])
+def test_damped_body_switches_on_its_own_curve_with_the_current_lag(damped, sign, v):
+    """At the supply until ``far = d(v) + v (dt + L/R)`` (plus the box's entry), then full
+    braking: the switch is the body's time-optimal one, not the linear line's."""
+    y_d, late = 0.8, DT + damped.tau
+    brake = damped.drive + damped.plate.mu - sign * damped.spring(y_d)
+    v_in = BOX / damped.ratio
+    e_s = BOX + damped.distance(v, brake, late) - damped.distance(v_in, brake, late)
+    assert e_s < damped.ratio * v  # the line would have left the supply already
+    for _ in range(20):  # the current at the supply, driving
+        assert sign * u_fb(
+            damped, damped.error(sign * e_s * 1.001, sign * v, y_d, DT, sign * 12.0), sign * v
+        ) == pytest.approx(24.0)
+    assert not damped.braking
+    seen = damped.error(sign * e_s * 0.999, sign * v, y_d, DT, sign * 12.0)
+    assert damped.braking and sign * u_fb(damped, seen, sign * v) < -12.0
+
+
+def test_damped_body_slides_on_the_predicted_curve(damped):
+    """Once braking, the command is ``(V / SLIDE_BAND) (v_c(e_p) - v_p)`` on the state
+    predicted ``dt + L/R`` ahead with the current the commands have built."""
+    from etv_controller.braking import AUTHORITY, SLIDE_BAND
+
+    y_d, v, e = 0.8, 8.0, 0.05
+    damped.braking = True
+    for _ in range(50):  # full braking current
+        seen = damped.error(e, v, y_d, DT, -12.0)
+    late = DT + damped.tau
+    brake = damped.drive + damped.plate.mu - damped.spring(y_d)
+    acc = -damped.b * 12.0 - damped.k * v + damped.drive - brake
+    v_p = v + acc * late
+    e_p = e - BOX - 0.5 * (v + v_p) * late
+    planned = brake - (1.0 - AUTHORITY) * damped.drive
+    v_c = damped.stop_speed(e_p + damped.distance(BOX / damped.ratio, planned), planned)
+    assert u_fb(damped, seen, v) == pytest.approx(12.0 / SLIDE_BAND * (v_c - v_p), rel=1e-9)
+    assert damped.error(0.009, v, y_d, DT, -12.0) == 0.009  # in the box: the linear law
