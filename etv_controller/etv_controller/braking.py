@@ -54,9 +54,9 @@ SLIDE_BAND = 1.0
 
 
 class BrakingCurve:
-    """``error(e, x2, y_d, dt, u_prev)``: the error the linear feedback sees (``e = y_d -
-    x1``; ``u_prev`` the law's last command); armed by :meth:`edge` (a new set point),
-    disarmed once the plate is inside the box."""
+    """``error(e, x2, y_d, dt)``: the error the linear feedback sees (``e = y_d - x1``);
+    armed by :meth:`edge` (a new set point), disarmed once the plate is inside the box;
+    :meth:`track` follows the law's commands every tick."""
 
     def __init__(self, gains, v_supply: float, box: float):
         k = gains.K[:, 0, :].mean(axis=0)
@@ -102,10 +102,18 @@ class BrakingCurve:
                 break
         return v
 
-    def error(self, e: float, x2: float, y_d: float, dt: float, u_prev: float = 0.0) -> float:
+    def reset(self) -> None:
+        self.armed = self.braking = False
+        self.current = 0.0
+
+    def track(self, dt: float, u_prev: float) -> None:
+        """Every tick: the command ``u_prev`` held over the last ``dt`` through the current's
+        lag (used by the switching-curve law only)."""
         if self.switching:
             lag = math.exp(-dt / self.tau) if self.tau > 0.0 else 0.0
             self.current = u_prev + (self.current - u_prev) * lag
+
+    def error(self, e: float, x2: float, y_d: float, dt: float) -> float:
         far = abs(e) - self.box
         if far <= 0.0:
             self.armed = False

@@ -240,7 +240,7 @@ class PDCController:
         self._gain.g = 1.0
         self._hold = None
         self._ref.reset()
-        self._braking.armed = False
+        self._braking.reset()
         self._angles.clear()
         self._bias.beta = 0.0
         self._last = None
@@ -325,7 +325,8 @@ class PDCController:
                 x2 = self._eso.x[1]
         if resting and v == 0.0:  # the angle's own rate: the NUIO's drifts at rest off design
             x2 = (self._angles[-1] - self._angles[0]) / (REST_WINDOW * dt)
-        e1 = y_d - x1 if v != 0.0 else self._braking.error(y_d - x1, x2, y_d, dt, self.u)
+        self._braking.track(dt, self.u)
+        e1 = y_d - x1 if v != 0.0 else self._braking.error(y_d - x1, x2, y_d, dt)
         u_fb = -self._gain_times(x1, x2, -e1, x2 - v) * self._b / b
         x10 = self._x10 if self._est is None else self._est.x10_hat
         # the preload where the plate is, friction along r'

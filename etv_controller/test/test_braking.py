@@ -128,10 +128,12 @@ def test_damped_body_switches_on_its_own_curve_with_the_current_lag(damped, sign
     assert e_s < damped.ratio * v  # the line would have left the supply already
     for _ in range(20):  # the current at the supply, driving
         assert sign * u_fb(
-            damped, damped.error(sign * e_s * 1.001, sign * v, y_d, DT, sign * 12.0), sign * v
+            damped,
+            (damped.track(DT, sign * 12.0), damped.error(sign * e_s * 1.001, sign * v, y_d, DT))[1],
+            sign * v,
         ) == pytest.approx(24.0)
     assert not damped.braking
-    seen = damped.error(sign * e_s * 0.999, sign * v, y_d, DT, sign * 12.0)
+    seen = damped.error(sign * e_s * 0.999, sign * v, y_d, DT)
     assert damped.braking and sign * u_fb(damped, seen, sign * v) < -12.0
 
 
@@ -143,7 +145,8 @@ def test_damped_body_slides_on_the_predicted_curve(damped):
     y_d, v, e = 0.8, 8.0, 0.05
     damped.braking = True
     for _ in range(50):  # full braking current
-        seen = damped.error(e, v, y_d, DT, -12.0)
+        damped.track(DT, -12.0)
+    seen = damped.error(e, v, y_d, DT)
     late = DT + damped.tau
     brake = damped.drive + damped.plate.mu - damped.spring(y_d)
     acc = -damped.b * 12.0 - damped.k * v + damped.drive - brake
@@ -152,4 +155,4 @@ def test_damped_body_slides_on_the_predicted_curve(damped):
     planned = brake - (1.0 - AUTHORITY) * damped.drive
     v_c = damped.stop_speed(e_p + damped.distance(BOX / damped.ratio, planned), planned)
     assert u_fb(damped, seen, v) == pytest.approx(12.0 / SLIDE_BAND * (v_c - v_p), rel=1e-9)
-    assert damped.error(0.009, v, y_d, DT, -12.0) == 0.009  # in the box: the linear law
+    assert damped.error(0.009, v, y_d, DT) == 0.009  # in the box: the linear law
