@@ -49,7 +49,7 @@ from etv_core.parameters import as_parameter_set
 
 AUTHORITY = 0.9
 """Fraction of the supply the switching curve plans its braking with (the rest corrects)."""
-SLIDE_BAND = 1.0
+SLIDE_BAND = 2.0
 """[rad/s] speed error off the switching curve over which the command spans the supply."""
 
 
