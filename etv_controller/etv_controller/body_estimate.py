@@ -28,6 +28,7 @@ preload explains within static friction penalises the candidates on the other si
 from __future__ import annotations
 
 import math
+from bisect import bisect_left, bisect_right
 
 import numpy as np
 
@@ -84,7 +85,7 @@ class BodyEstimate:
         self.x10, self.tau, self.omega = float(x10), float(tau), float(omega)
         n = CANDIDATES
         self.candidates = tuple(
-            self.x10 * (1.0 + SPAN * (2.0 * i / (n - 1) - 1.0)) for i in range(n)
+            sorted(self.x10 * (1.0 + SPAN * (2.0 * i / (n - 1) - 1.0)) for i in range(n))
         )
         self._lo = self.theta0 - BOUND * scale
         self._hi = self.theta0 + BOUND * scale
@@ -92,9 +93,10 @@ class BodyEstimate:
 
     def reset(self) -> None:
         self.theta = self.theta0.copy()
+        self._theta = tuple(self.theta.tolist())
         self._info = np.zeros((6, 6))
         self._vec = np.zeros(6)
-        self._f: list[float] | None = None  # filter states
+        self._f: list[float] | None = None  # filter states: angle, velocity sign, command
         self._i = 0.0  # current-lag state of the command
         self.u_mean = 0.0  # the command through the lag, mean over the last period
         self._v = 0.0  # the filtered velocity through the lag (the back-EMF's current)
@@ -103,96 +105,133 @@ class BodyEstimate:
         self._quiet = 0  # ticks since the last outlier
         self.samples = 0
         self._fresh = False
-        self._pc: list[list[float]] = []  # the preload's filter state per limp-home candidate
-        self._cost = [0.0] * CANDIDATES
-        self._sel = CANDIDATES // 2  # the nominal limp-home angle
+        n = CANDIDATES
+        self._pc = ([0.0] * n, [0.0] * n)  # the preload's filter state per limp-home candidate
+        self._mc = [0.0] * n  # its mean over the last period
+        self._still = [False] * n  # its last update left it unchanged
+        self._awake = (0, n)  # the candidates updated; the others sit at a fixed point
+        self._dt = math.nan
+        self._cost = [0.0] * n
+        self._sel = n // 2  # the nominal limp-home angle
         self.x10_hat = self.x10
 
     def _discrete(self, dt: float) -> tuple[float, ...]:
         """Zero-order-hold step of ``xi'' + 2 w xi' + w^2 xi = w^2 x``: ``(p11, p12, p21,
-        p22, g1, g2)`` (critically damped, closed form)."""
-        w = self.omega
-        e = math.exp(-w * dt)
-        p11 = e * (1.0 + w * dt)
-        p12 = e * dt
-        p21 = -(w**2) * dt * e
-        p22 = e * (1.0 - w * dt)
-        return p11, p12, p21, p22, 1.0 - p11, -p21
+        p22, g1, g2)`` (critically damped, closed form), and the current lag's decay over
+        ``dt``; computed again only when ``dt`` changes, which wakes every candidate."""
+        if dt != self._dt:
+            w = self.omega
+            e = math.exp(-w * dt)
+            p11 = e * (1.0 + w * dt)
+            p21 = -(w**2) * dt * e
+            lag = math.exp(-dt / self.tau) if self.tau > 0.0 else 0.0
+            self._step = (p11, e * dt, p21, e * (1.0 - w * dt), 1.0 - p11, -p21, lag)
+            self._dt, self._awake = dt, (0, CANDIDATES)
+        return self._step
 
     def update(self, dt: float, x1: float, u: float, v_sign: float) -> None:
         """One tick: the angle ``x1`` now, the command ``u`` held since the last tick, the
-        sign of the plate's velocity (``v_sign``, 0 at rest)."""
-        if dt <= 0.0 or not (math.isfinite(x1) and math.isfinite(u)):
+        sign of the plate's velocity (``v_sign``, 0 at rest).
+
+        The constant regressor's filter state stays exactly ``(1, 0)`` and is not kept; a
+        candidate's preload filter whose last update left it unchanged is not updated
+        while its input keeps that value (and ``dt`` stays): the same bits, fewer steps.
+        """
+        if not (0.0 < dt < math.inf and math.isfinite(x1) and math.isfinite(u)):
             return
+        p11, p12, p21, p22, g1, g2, lag = self._discrete(dt)
         if self.tau > 0.0:
-            a = math.exp(-dt / self.tau)
-            start, self._i = self._i, u + (self._i - u) * a
-            u_i = u + (start - u) * (1.0 - a) * self.tau / dt
+            start, self._i = self._i, u + (self._i - u) * lag
+            u_i = u + (start - u) * (1.0 - lag) * self.tau / dt
         else:
             u_i = u
         self.u_mean = u_i
-        if self._f is None:  # start as if every input had been held forever
-            self._f = [x1, 0.0, 0.0, 0.0, u_i, 0.0, 1.0, 0.0]  # angle, v sign, command, 1
-            self._angles = [x1]
-            self._pc = [[_sgn(x1 - c), 0.0] for c in self.candidates]
-            return
-        mid = 0.5 * (self._angles[-1] + x1)  # the angle over the period
-        inputs = (mid, v_sign, u_i)
-        p11, p12, p21, p22, g1, g2 = self._discrete(dt)
         f = self._f
-        before = list(f)
-        for j, x in enumerate(inputs + (1.0,)):
-            s0, s1 = f[2 * j], f[2 * j + 1]
-            f[2 * j] = p11 * s0 + p12 * s1 + g1 * x
-            f[2 * j + 1] = p21 * s0 + p22 * s1 + g2 * x
-        mc = []
-        for st, c in zip(self._pc, self.candidates):
-            x = _sgn(mid - c)
-            s0, s1 = st
-            st[0], st[1] = p11 * s0 + p12 * s1 + g1 * x, p21 * s0 + p22 * s1 + g2 * x
-            mc.append(0.5 * (s0 + st[0]))
+        if f is None:  # start as if every input had been held forever
+            self._f = [x1, 0.0, 0.0, 0.0, u_i, 0.0]
+            self._angles = [x1]
+            self._pc = ([_sgn(x1 - c) for c in self.candidates], [0.0] * CANDIDATES)
+            return
+        angles = self._angles
+        mid = 0.5 * (angles[-1] + x1)  # the angle over the period
+        x0, v0, s0, w0, c0, d0 = f
+        f[0] = p11 * x0 + p12 * v0 + g1 * mid
+        f[1] = p21 * x0 + p22 * v0 + g2 * mid
+        f[2] = p11 * s0 + p12 * w0 + g1 * v_sign
+        f[3] = p21 * s0 + p22 * w0 + g2 * v_sign
+        f[4] = p11 * c0 + p12 * d0 + g1 * u_i
+        f[5] = p21 * c0 + p22 * d0 + g2 * u_i
+        # candidates below ``lo`` see the preload +1, from ``hi`` on -1 (ascending)
+        cands = self.candidates
+        lo = bisect_left(cands, mid)
+        hi = bisect_right(cands, mid, lo)
+        a, b = self._awake
+        a, b = min(a, lo), max(b, hi)
+        q0, q1 = self._pc
+        mc, still = self._mc, self._still
+        for i in range(a, b):
+            x = 1.0 if i < lo else (-1.0 if i >= hi else 0.0)
+            s, v = q0[i], q1[i]
+            q0[i] = n0 = p11 * s + p12 * v + g1 * x
+            q1[i] = n1 = p21 * s + p22 * v + g2 * x
+            mc[i] = 0.5 * (s + n0)
+            still[i] = n0 == s and n1 == v
+        while a < lo and a < b and still[a]:
+            a += 1
+        while b > hi and b > a and still[b - 1]:
+            b -= 1
+        self._awake = (a, b)
         v_before = self._v
-        if self.tau > 0.0:
-            self._v = f[1] + (self._v - f[1]) * math.exp(-dt / self.tau)
-        else:
-            self._v = f[1]
-        self._angles = (self._angles + [x1])[-4:]
-        moving = len(self._angles) == 4 and abs(self._angles[-1] - self._angles[0]) > MOVING
+        self._v = f[1] + (self._v - f[1]) * lag if self.tau > 0.0 else f[1]
+        angles.append(x1)
+        if len(angles) > 4:
+            del angles[0]
+        moving = len(angles) == 4 and abs(x1 - angles[0]) > MOVING
         self._moved = self._moved + 1 if moving else 0
         # over the period: the mean acceleration, the regressors at its middle
-        acc = (f[1] - before[1]) / dt
-        m = [0.5 * (p + q) for p, q in zip(before, f)]
-        v_mid = 0.5 * (v_before + self._v)
+        acc = (f[1] - v0) / dt
         sel = self._sel
-        phi = (m[0] - self.x10 * m[6], -mc[sel], v_mid, -m[2], m[4], m[6])
-        theta = self.solve()
-        r = acc - sum(p * t for p, t in zip(phi, theta))
+        phi = (
+            0.5 * (x0 + f[0]) - self.x10,
+            -mc[sel],
+            0.5 * (v_before + self._v),
+            -0.5 * (s0 + f[2]),
+            0.5 * (c0 + f[4]),
+            1.0,
+        )
+        a21, lam, av, mu, b_, c = self.solve()
+        r = acc - (phi[0] * a21 + phi[1] * lam + phi[2] * av + phi[3] * mu + phi[4] * b_ + c)
         if abs(r) > OUTLIER:
             self._quiet = 0  # a torque the model does not have, on any tick
         else:
             self._quiet += 1
         w = self.omega * dt
-        a21, lam, _, mu, b, c0 = (float(t) for t in theta)
         cost = self._cost
-        last = self._angles
-        if len(last) == 4 and max(last) - min(last) <= STUCK and self._quiet * w >= MEMORY:
+        if len(angles) == 4 and max(angles) - min(angles) <= STUCK and self._quiet * w >= MEMORY:
             # stuck: the forces balance within static friction; a candidate that puts the
             # preload on the other side needs more than that (by up to 2 lam - mu)
-            static = b * u_i + a21 * (mid - self.x10) + c0
+            static = b_ * u_i + a21 * (mid - self.x10) + c
             bound = FEASIBLE * mu + 20.0
             above, below = abs(static - lam) - bound, abs(static + lam) - bound
             if min(above, below) <= 0.0 < max(above, below):  # one side explains it (with
                 # neither the plate is breaking away or something pushes it: no balance)
-                for i, cand in enumerate(self.candidates):
-                    if abs(mid - cand) > DETENT:  # nearer, it may hold the plate in its detent
-                        excess = above if mid > cand else below
-                        if excess > 0.0:
-                            cost[i] += self._w * excess * excess
+                # a candidate within DETENT may hold the plate in its detent: not penalised
+                if above > 0.0:  # the candidates below the plate
+                    add = self._w * above * above
+                    for i in range(lo):
+                        if mid - cands[i] > DETENT:
+                            cost[i] += add
+                else:
+                    add = self._w * below * below
+                    for i in range(lo, CANDIDATES):
+                        if cands[i] - mid > DETENT:
+                            cost[i] += add
                 self._switch()
         if self._moved * w < MEMORY or self._quiet * w < SETTLE:
             return
+        ref = mc[sel]
         for i, q in enumerate(mc):
-            cost[i] += self._w * (r + lam * (q - mc[sel])) ** 2
+            cost[i] += self._w * (r + lam * (q - ref)) ** 2
         self._switch()
         phi = np.array(phi)
         self._info += self._w * np.outer(phi, phi)
@@ -213,11 +252,13 @@ class BodyEstimate:
             )
             self._sel, self.x10_hat = near, self.candidates[near]
 
-    def solve(self) -> np.ndarray:
-        """The estimate from the samples so far (re-solved only after new samples)."""
+    def solve(self) -> tuple[float, ...]:
+        """The estimate from the samples so far, as floats (re-solved only after new
+        samples; ``theta`` holds it as an array)."""
         if self._fresh:
             a = self._info + np.diag(self._prior)
             rhs = self._vec + self._prior * self.theta0
             self.theta = np.clip(np.linalg.solve(a, rhs), self._lo, self._hi)
+            self._theta = tuple(self.theta.tolist())
             self._fresh = False
-        return self.theta
+        return self._theta

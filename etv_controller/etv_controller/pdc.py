@@ -265,7 +265,7 @@ class PDCController:
             return (self._a21, self._lam, self._av, self._mu, self._b, 0.0)
         v = x2 + self._bias.beta
         est.update(dt, x1, self.u, _sgn(v) if abs(v) > VELOCITY_SIGN else 0.0)
-        a21, lam, av, mu, b, c = (float(t) for t in est.solve())
+        a21, lam, av, mu, b, c = est.solve()
         if self._last is not None and dt > 0.0:  # the model error over the last period
             y, w, w_nuio = self._last
             db = BIAS_DEADBAND
