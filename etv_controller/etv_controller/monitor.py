@@ -71,6 +71,7 @@ class Level2Monitor:
         self.fault: str | None = None
         self.fault_tick: int | None = None
         self.timers = {name: 0.0 for name in FAULTS}  # time each condition has held [s]
+        self._limits = (config.disagreement_time, config.jam_time, config.runaway_time)
         self._tick = 0
         self._past: deque = deque(maxlen=SPEED_TICKS + 1)  # finite sensor-1 readings
 
@@ -90,18 +91,14 @@ class Level2Monitor:
         speed = (self._past[-1] - self._past[0]) / (n * dt) if n > 0 and dt > 0 else 0.0
         error = y1 - y_d if finite and math.isfinite(y_d) else 0.0
         away = speed * math.copysign(1.0, error)  # > 0: moving away from the demand
-        held = {
-            "sensor_disagreement": finite and abs(y1 - (self.span - y2)) > c.disagreement,
-            "jam": driving and abs(error) > c.jam_error and away > -c.runaway_speed,
-            "runaway": driving and abs(error) > c.runaway_error and away > c.runaway_speed,
-        }
-        limits = {
-            "sensor_disagreement": c.disagreement_time,
-            "jam": c.jam_time,
-            "runaway": c.runaway_time,
-        }
-        for name in FAULTS:
-            self.timers[name] = self.timers[name] + dt if held[name] else 0.0
-            if self.fault is None and self.timers[name] >= limits[name] - 1e-9:
+        held = (  # FAULTS order
+            finite and abs(y1 - (self.span - y2)) > c.disagreement,
+            driving and abs(error) > c.jam_error and away > -c.runaway_speed,
+            driving and abs(error) > c.runaway_error and away > c.runaway_speed,
+        )
+        timers = self.timers
+        for name, on, limit in zip(FAULTS, held, self._limits):
+            timers[name] = timers[name] + dt if on else 0.0
+            if self.fault is None and timers[name] >= limit - 1e-9:
                 self.fault, self.fault_tick = name, tick
         return self.fault

@@ -215,6 +215,7 @@ class PDCController:
             self._est = BodyEstimate(nominal, self._x10, body.L / body.R)
         self._bias = VelocityBias(self._av - 1.0)
         self._last: tuple[float, float, float] | None = None  # (x1, x2, x_hat_2) of last tick
+        self._theta: tuple[float, ...] | None = None  # the body estimate _uses was made for
         self._eso = (
             TorqueObserver.for_gains(gains, config.eso_bandwidth)
             if config.eso_bandwidth > 0.0
@@ -265,27 +266,42 @@ class PDCController:
             return (self._a21, self._lam, self._av, self._mu, self._b, 0.0)
         v = x2 + self._bias.beta
         est.update(dt, x1, self.u, _sgn(v) if abs(v) > VELOCITY_SIGN else 0.0)
-        a21, lam, av, mu, b, c = est.solve()
+        theta = est.solve()
+        if theta is not self._theta:
+            self._theta, self._uses = theta, self._deadbands(theta)
+        kb, kav, ka21, klam, used = self._uses
         if self._last is not None and dt > 0.0:  # the model error over the last period
             y, w, w_nuio = self._last
-            db = BIAS_DEADBAND
             delta = (
-                _beyond(b - self._b, db * self._b) * est.u_mean
-                + _beyond(av - self._av, db * -self._av) * w
-                + _beyond(a21 - self._a21, 2 * db * -self._a21) * (y - self._x10)
-                - (self._lam + _beyond(lam - self._lam, 2 * db * self._lam)) * _sgn(y - est.x10_hat)
+                kb * est.u_mean
+                + kav * w
+                + ka21 * (y - self._x10)
+                - klam * _sgn(y - est.x10_hat)
                 + self._lam * _sgn(y - self._x10)
                 + self._mu * (_sgn(w_nuio) - _sgn(w))
             )
             self._bias.update(dt, delta)
-        tol = USE_DEADBAND
+        return used
+
+    def _deadbands(self, theta: tuple[float, ...]) -> tuple:
+        """For the estimate ``theta``: the velocity bias's factors of the command, the
+        velocity, the angle and the preload's sign (``BIAS_DEADBAND``), and the
+        coefficients the law uses (``USE_DEADBAND``)."""
+        a21, lam, av, mu, b, c = theta
+        db, tol = BIAS_DEADBAND, USE_DEADBAND
         return (
-            self._a21 + _beyond(a21 - self._a21, tol[0] * -self._a21),
-            self._lam + _beyond(lam - self._lam, tol[1] * self._lam),
-            self._av + _beyond(av - self._av, tol[2] * -self._av),
-            self._mu + _beyond(mu - self._mu, tol[3] * self._mu),
-            self._b + _beyond(b - self._b, tol[4] * self._b),
-            c,
+            _beyond(b - self._b, db * self._b),
+            _beyond(av - self._av, db * -self._av),
+            _beyond(a21 - self._a21, 2 * db * -self._a21),
+            self._lam + _beyond(lam - self._lam, 2 * db * self._lam),
+            (
+                self._a21 + _beyond(a21 - self._a21, tol[0] * -self._a21),
+                self._lam + _beyond(lam - self._lam, tol[1] * self._lam),
+                self._av + _beyond(av - self._av, tol[2] * -self._av),
+                self._mu + _beyond(mu - self._mu, tol[3] * self._mu),
+                self._b + _beyond(b - self._b, tol[4] * self._b),
+                c,
+            ),
         )
 
     def update(self, dt: float, x_hat, y_d: float) -> float:

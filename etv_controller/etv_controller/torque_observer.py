@@ -109,6 +109,9 @@ class TorqueObserver:
             self._rows[dt] = rows
         w = self.b * u + preload - self.a21 * self.x10
         x0, x1, x2 = self.x
-        p = [a * x0 + b * x1 + c * x2 + g * w for a, b, c, g, _ in rows]
-        r = y - p[0]
-        self.x = [pi + row[4] * r for pi, row in zip(p, rows)]
+        (a0, b0, c0, g0, l0), (a1, b1, c1, g1, l1), (a2, b2, c2, g2, l2) = rows
+        p0 = a0 * x0 + b0 * x1 + c0 * x2 + g0 * w
+        p1 = a1 * x0 + b1 * x1 + c1 * x2 + g1 * w
+        p2 = a2 * x0 + b2 * x1 + c2 * x2 + g2 * w
+        r = y - p0
+        self.x = [p0 + l0 * r, p1 + l1 * r, p2 + l2 * r]

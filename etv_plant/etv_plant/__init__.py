@@ -8,6 +8,7 @@ Modules:
   ROS).
 * ``min_time``: The physical floor of a move: one-switch bang-bang at the supply voltage.
 * ``node``: etv-plant: the throttle-body plant as a ROS 2 node.
+* ``noise``: Gaussian noise for the 1 kHz cores, a block of draws per numpy call.
 * ``plant``: The throttle-body plant core: model (8) with stiction, limp-home detent and hard
   stops.
 * ``power_stage``: The H-bridge power stage between the command and the motor (pure core, no ROS).
@@ -19,6 +20,7 @@ __all__ = [
     "faults",
     "min_time",
     "node",
+    "noise",
     "plant",
     "power_stage",
     "sensors",

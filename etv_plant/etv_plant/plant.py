@@ -37,6 +37,7 @@ from scipy.linalg import expm
 from etv_core.errors import ParameterError
 from etv_core.parameters import PhysicalParams
 from etv_plant.disturbance import StepPerturbation, check_step
+from etv_plant.noise import Gaussian
 from etv_plant.power_stage import PowerStage
 
 BREAKAWAY_SPLIT = 32
@@ -156,8 +157,8 @@ class ThrottlePlant:
             disturbances.step_amplitude,
             disturbances.step_width,
         )
-        self._d_rng = np.random.default_rng(disturbances.seed)
-        self._sensor_rng = np.random.default_rng(sensor.seed)
+        self._d_rng = Gaussian(disturbances.seed)
+        self._sensor_rng = Gaussian(sensor.seed)
         self._zoh_cache: dict[float, tuple] = {}
         self.power_stage = PowerStage(params.v_supply, params.Kv)
 
@@ -181,7 +182,7 @@ class ThrottlePlant:
         u = self.power_stage.fixed_voltage(voltage)
         self.voltage_applied = u
         self.disturbance = (
-            float(self._d_rng.normal(0.0, self.dist.d_std)) if self.dist.d_std > 0.0 else 0.0
+            self._d_rng.draw(self.dist.d_std) if self.dist.d_std > 0.0 else 0.0
         ) + self._step.unknown_input(self.t, dt)
         jump = self._step.displacement(self.t, dt)
         if jump:
@@ -222,7 +223,7 @@ class ThrottlePlant:
         """The current outputs; draws one sensor-noise sample."""
         y = self.theta
         if self.sensor.noise_std > 0.0:
-            y += float(self._sensor_rng.normal(0.0, self.sensor.noise_std))
+            y += self._sensor_rng.draw(self.sensor.noise_std)
         if self.sensor.resolution > 0.0:
             y = round(y / self.sensor.resolution) * self.sensor.resolution
         return PlantOutput(
@@ -271,10 +272,17 @@ class ThrottlePlant:
             - p.m1 * (self.theta - p.theta0)
         )
 
-    def _try_breakaway(self, tau_load: float) -> bool:
-        """Stick (False) or leave rest in the direction of the net torque (True)."""
+    def _edges(self, tau_load: float) -> tuple[float, float, float]:
+        """``(lo, hi, offset)``: :meth:`_band` and :meth:`_offset`, which stay while the
+        plate rests (they depend on the angle and d(t), not on the current)."""
         lo, hi = self._band()
-        tau = self.p.Kt * self.current + self._offset(tau_load)
+        return lo, hi, self._offset(tau_load)
+
+    def _try_breakaway(self, tau_load: float, edges: tuple | None = None) -> bool:
+        """Stick (False) or leave rest in the direction of the net torque (True);
+        ``edges``: :meth:`_edges` if known."""
+        lo, hi, offset = edges or self._edges(tau_load)
+        tau = self.p.Kt * self.current + offset
         if lo <= tau <= hi:
             self.omega = 0.0
             self.stuck = True
@@ -298,26 +306,27 @@ class ThrottlePlant:
         away: that one goes on its own."""
         p = self.p
         k = count
-        lo, hi = self._band()
-        if not lo <= p.Kt * self.current + self._offset(tau_load) <= hi:
+        edges = self._edges(tau_load)
+        lo, hi, offset = edges
+        timing = None
+        if not lo <= p.Kt * self.current + offset <= hi:
             k = 1  # already beyond the band (a knock's torque): breaks away in this sub-step
         if k > 1:
-            s = self._breakaway_time(k * h, u, tau_load)[0]
-            if s < k * h:
-                k = int(s / h)
+            timing = self._breakaway_time(k * h, u, edges)
+            if timing[0] < k * h:
+                k, timing = int(timing[0] / h), None
         if k <= 1:
-            self._substep_stuck(h, u, tau_load)
+            self._substep_stuck(h, u, tau_load, edges)
             return 1
-        self._substep_stuck(k * h, u, tau_load)
+        self._substep_stuck(k * h, u, tau_load, edges, timing)
         return k
 
-    def _breakaway_time(self, h: float, u: float, tau_load: float):
+    def _breakaway_time(self, h: float, u: float, edges: tuple[float, float, float]):
         """``(s, i_inf, i_lim)``: when within ``h`` the current of a resting plate reaches
         the edge ``i_lim`` of the band it moves toward (``s = h``: not within ``h``)."""
         p = self.p
         i_inf = u / p.R
-        lo, hi = self._band()
-        offset = self._offset(tau_load)
+        lo, hi, offset = edges
         i_lim = (hi - offset) / p.Kt if i_inf > self.current else (lo - offset) / p.Kt
         s = h
         if (
@@ -328,10 +337,14 @@ class ThrottlePlant:
             s = min(h, p.L / p.R * math.log((self.current - i_inf) / (i_lim - i_inf)))
         return s, i_inf, i_lim
 
-    def _substep_stuck(self, h: float, u: float, tau_load: float) -> None:
-        """Resting plate: the current rises exactly; break away at the exact instant."""
+    def _substep_stuck(
+        self, h: float, u: float, tau_load: float, edges: tuple | None = None, timing=None
+    ) -> None:
+        """Resting plate: the current rises exactly; break away at the exact instant
+        (``edges``, ``timing``: :meth:`_edges` and :meth:`_breakaway_time` if known)."""
         p = self.p
-        s, i_inf, i_lim = self._breakaway_time(h, u, tau_load)
+        edges = edges or self._edges(tau_load)
+        s, i_inf, i_lim = timing or self._breakaway_time(h, u, edges)
         self.current = i_inf + (self.current - i_inf) * math.exp(-p.R * s / p.L)
         if s < h:
             self.current = i_lim
@@ -346,7 +359,7 @@ class ThrottlePlant:
                 else:
                     self._substep_free(piece, u, tau_load)
         else:
-            self._try_breakaway(tau_load)
+            self._try_breakaway(tau_load, edges)
 
     def _substep_free(self, h: float, u: float, tau_load: float) -> None:
         p = self.p

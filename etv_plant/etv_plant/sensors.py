@@ -13,9 +13,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
-
 from etv_core.errors import ParameterError
+from etv_plant.noise import Gaussian
 
 
 @dataclass(frozen=True)
@@ -41,13 +40,13 @@ class SecondSensorReader:
     def __init__(self, config: SecondSensor, theta_min: float, theta_max: float):
         self.config = config
         self.span = theta_min + theta_max
-        self._rng = np.random.default_rng(config.seed)
+        self._rng = Gaussian(config.seed)
 
     def read(self, theta: float) -> float:
         c = self.config
         y = self.span - theta + c.offset
         if c.noise_std > 0.0:
-            y += float(self._rng.normal(0.0, c.noise_std))
+            y += self._rng.draw(c.noise_std)
         if c.resolution > 0.0:
             y = round(y / c.resolution) * c.resolution
         return y

@@ -127,7 +127,7 @@ def simulate(
             contract.SENSOR_2,
         )
     )
-    out = {t: np.empty(n) for t in topics}
+    rows = []  # one tuple per tick, in ``topics`` order
     u, stage = 0.0, contract.POWER_STAGE_DRIVE
     for k in range(n):
         step = dt if k > 0 else 0.0
@@ -144,8 +144,7 @@ def simulate(
         stage = contract.POWER_STAGE_OFF if monitor.fault else safe.power_stage
         if monitor.fault:
             u = SAFE_VOLTAGE
-        for topic, value in zip(
-            topics,
+        rows.append(
             (
                 y,
                 s.theta,
@@ -161,9 +160,10 @@ def simulate(
                 CODE_OF[applied],
                 y,
                 y2,
-            ),
-        ):
-            out[topic][k] = value
+            )
+        )
+    columns = np.array(rows, dtype=float).reshape(n, len(topics)).T.copy()
+    out = dict(zip(topics, columns))
     out["t"] = np.arange(n) * dt
     if health is not None:
         health.update(
