@@ -11,6 +11,7 @@ The baselines design at construction from the parameter set (fast, cached).
 from __future__ import annotations
 
 from etv_controller.pdc import PDC_STRATEGIES, ControllerConfig, PDCController
+from etv_controller.pid import PIDController
 
 MEASURED_ANGLE = ("pid",)
 """Strategies that read ``/etv/angle`` instead of the estimate."""
@@ -34,7 +35,6 @@ def make_controller(config: ControllerConfig, gains=None, params="dv-e5"):
         from etv_design.switched_design import design_switched
 
         return SwitchedController(design_switched(params), config)
-    from etv_controller.pid import PIDController
     from etv_design.pid_design import design_pid
 
     return PIDController(design_pid(params, config.pid_omega), config)
@@ -42,8 +42,6 @@ def make_controller(config: ControllerConfig, gains=None, params="dv-e5"):
 
 def step(controller, dt: float, x_hat, y: float, y_d: float) -> float:
     """One tick of any controller core: the PID gets the measured angle, the others ``x_hat``."""
-    from etv_controller.pid import PIDController
-
     if isinstance(controller, PIDController):
         return controller.update(dt, y, y_d)
     return controller.update(dt, x_hat, y_d)

@@ -139,6 +139,7 @@ class FaultInjector:
         self._stuck_value: float | None = None
         self.active: frozenset[str] = frozenset()  # faults acting on the last sample/step
         self.ticks = {name: 0 for name in FAULT_NAMES}  # ticks each fault has acted
+        self._idle = not faults.any  # nothing configured: readings and commands pass unchanged
 
     def actuator_lost(self, t_command: float) -> bool:
         f = self.faults
@@ -146,6 +147,8 @@ class FaultInjector:
 
     def voltage(self, t_command: float, u: float) -> float:
         """The voltage the bridge applies for a command issued at ``t_command``."""
+        if self._idle:
+            return u
         f = self.faults
         if self.actuator_lost(t_command):
             self.ticks["actuator_loss"] += 1
@@ -157,6 +160,8 @@ class FaultInjector:
 
     def measure2(self, t: float, y2: float) -> float:
         """The second sensor's reading at time ``t`` for its healthy reading ``y2``."""
+        if self._idle:
+            return y2
         f = self.faults
         if _on(f.sensor2_offset_time) and t >= f.sensor2_offset_time - 1e-9:
             self.ticks["sensor2_offset"] += 1
@@ -165,6 +170,8 @@ class FaultInjector:
 
     def measure(self, t: float, y: float) -> float:
         """The angle the sensor reports at time ``t`` for the healthy reading ``y``."""
+        if self._idle:
+            return y
         f = self.faults
         active = set()
         if _on(f.sensor_offset_time) and t >= f.sensor_offset_time - 1e-9:
