@@ -112,6 +112,7 @@ class BodyEstimate:
         self._awake = (0, n)  # the candidates updated; the others sit at a fixed point
         self._dt = math.nan
         self._cost = [0.0] * n
+        self._low: float | None = 0.0  # the least cost, None: not known
         self._sel = n // 2  # the nominal limp-home angle
         self.x10_hat = self.x10
 
@@ -217,21 +218,22 @@ class BodyEstimate:
                 # neither the plate is breaking away or something pushes it: no balance)
                 # a candidate within DETENT may hold the plate in its detent: not penalised
                 if above > 0.0:  # the candidates below the plate
-                    add = self._w * above * above
-                    for i in range(lo):
-                        if mid - cands[i] > DETENT:
-                            cost[i] += add
+                    k = lo
+                    while k > 0 and not mid - cands[k - 1] > DETENT:
+                        k -= 1
+                    self._penalise(0, k, self._w * above * above)
                 else:
-                    add = self._w * below * below
-                    for i in range(lo, CANDIDATES):
-                        if cands[i] - mid > DETENT:
-                            cost[i] += add
+                    k = lo
+                    while k < CANDIDATES and not cands[k] - mid > DETENT:
+                        k += 1
+                    self._penalise(k, CANDIDATES, self._w * below * below)
                 self._switch()
         if self._moved * w < MEMORY or self._quiet * w < SETTLE:
             return
         ref = mc[sel]
         for i, q in enumerate(mc):
             cost[i] += self._w * (r + lam * (q - ref)) ** 2
+        self._low = None
         self._switch()
         phi = np.array(phi)
         self._info += self._w * np.outer(phi, phi)
@@ -239,12 +241,23 @@ class BodyEstimate:
         self.samples += 1
         self._fresh = True
 
+    def _penalise(self, start: int, stop: int, add: float) -> None:
+        """Add ``add`` (>= 0) to the costs of the candidates ``start:stop``; added to every
+        cost it is added to their least too (the same bits as ``min`` of the sums)."""
+        if start >= stop:
+            return
+        cost = self._cost
+        for i in range(start, stop):
+            cost[i] += add
+        full = start == 0 and stop == CANDIDATES
+        self._low = self._low + add if full and self._low is not None else None
+
     def _switch(self) -> None:
         """If the best candidate beats the current one by ``SWITCH``, move the limp-home
         estimate to the nearest of those within ``SWITCH / 2`` of the best (the data often
         rule out one side only: least change)."""
         cost, sel = self._cost, self._sel
-        low = min(cost)
+        low = self._low = min(cost) if self._low is None else self._low
         if cost[sel] - low > SWITCH:
             near = min(
                 (i for i, q in enumerate(cost) if q <= low + 0.5 * SWITCH),
