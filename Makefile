@@ -10,6 +10,9 @@ STAMP  := $(VENV)/.etv-installed
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export AMENT_PREFIX_PATH ?= $(abspath $(VENV))
 export MPLBACKEND ?= Agg
+# The loop's matrices are 2x2 to 6x6: OpenBLAS's worker threads only hand them off (a 6x6
+# expm took 10-24 ms under load instead of 0.03 ms); one thread gives the same bits.
+export OPENBLAS_NUM_THREADS ?= 1
 
 .PHONY: demo test smoke lint install bench clean
 
