@@ -11,3 +11,7 @@ class DesignError(ValueError):
 
 class RankConditionError(DesignError):
     """No unknown input observer exists: rank(C D) < rank(D) (appendix B assumption)."""
+
+
+class PeakVoltageError(DesignError):
+    """The PDC design needs more than ``u_max`` on its certified box at this decay rate."""

@@ -12,7 +12,10 @@ from etv_core.errors import DesignError, ParameterError
 from etv_core.gains_format import save_gains
 from etv_core.ts_model import DEFAULT_D, DEFAULT_REGION, MEMBERSHIPS, VARIANTS, Membership
 from etv_design.lmi import DEFAULT_MARGIN
-from etv_design.synthesis import DEFAULT_OBSERVER_RADIUS, LOOP_DESIGN, design, loop_design
+from etv_design.synthesis import DEFAULT_OBSERVER_RADIUS, LOOP_DESIGN, loop_design, loop_synthesis
+
+LOOP = object()
+"""Default of an option the loop design chooses per body (``loop_design``)."""
 
 EXIT_DESIGN_FAILED = 1
 EXIT_BAD_ARGS = 2
@@ -103,8 +106,8 @@ def build_parser() -> argparse.ArgumentParser:
         type=_nonneg,
         default=None,
         help="controller decay rate [1/s] (default: the loop design's "
-        f"{LOOP_DESIGN['alpha']:g} times the body's time scale, 1 for dv-e5; "
-        "docs/DESIGN_LMI.md)",
+        f"{LOOP_DESIGN['alpha']:g} times the body's time scale, 1 for dv-e5, lowered "
+        "to the largest that fits the supply for a weak motor; docs/DESIGN_LMI.md)",
     )
     ap.add_argument(
         "--region",
@@ -143,10 +146,11 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument(
         "--obs-radius",
         type=_positive(("none",)),
-        default=DEFAULT_OBSERVER_RADIUS,
+        default=LOOP,
         metavar="R",
-        help="observer poles in |lambda| < R rad/s (1/(5 dt) at 1 kHz), or 'none' "
-        "(default: %(default)s)",
+        help="observer poles in |lambda| < R rad/s, or 'none' (default: "
+        f"{DEFAULT_OBSERVER_RADIUS:g}, 1/(5 dt) at 1 kHz, widened to hold a strongly "
+        "damped body's invariant zero)",
     )
     ap.add_argument(
         "--disturbance",
@@ -206,19 +210,28 @@ def main(argv: list[str] | None = None) -> int:
             print(report(evaluate_paper_numbers()))
             return 0
         loop = loop_design(args.params)
-        d = design(
+        given = {"alpha": args.alpha} if args.alpha is not None else {}
+        if args.obs_radius is not LOOP:
+            given["obs_radius"] = args.obs_radius
+        d = loop_synthesis(
             args.params,
             variant=args.model,
-            alpha=loop["alpha"] if args.alpha is None else args.alpha,
             beta={None: loop["beta"], "auto": None}.get(args.beta, args.beta),
             region=loop["region"] if args.region is None else args.region,
             u_max=args.u_max,
             radius=args.radius,
-            obs_radius=args.obs_radius,
             D=args.disturbance,
             membership=Membership(args.membership, args.width),
             margin=args.margin,
+            **given,
         )
+        if "alpha" not in given and d.pdc.alpha < loop["alpha"] and not args.json:
+            print(
+                f"etv-design: note: alpha {d.pdc.alpha:.4g} 1/s, lowered from the loop "
+                f"design's {loop['alpha']:.4g}: the motor's headroom on the certified box "
+                "is the limit",
+                file=sys.stderr,
+            )
         if args.out:
             save_gains(args.out, d)
     except DesignError as exc:

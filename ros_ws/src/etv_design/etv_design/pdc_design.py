@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import block_diag
 
-from etv_core.errors import DesignError, ParameterError
+from etv_core.errors import DesignError, ParameterError, PeakVoltageError
 from etv_core.ts_model import DEFAULT_REGION, TSModel
 from etv_design.lmi import (
     DEFAULT_MARGIN,
@@ -274,7 +274,7 @@ def design_pdc(
     K = np.array([Ms[group[i]].value @ S @ np.linalg.inv(X) for i in range(model.rules)])
     peak = float(max(math.sqrt(max(np.linalg.eigvalsh(k @ X @ k.T).max(), 0.0)) for k in K))
     if isinstance(u_max, (int, float)) and peak > u_max:
-        raise DesignError(
+        raise PeakVoltageError(
             f"peak-voltage bound: the smallest peak |K x| on an invariant ellipsoid holding "
             f"the state box |x| <= {[round(v, 4) for v in region]} at decay rate "
             f"alpha={alpha:g} is {peak:.3g} V > u_max = {u_max:.3g} V "

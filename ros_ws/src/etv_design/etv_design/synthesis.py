@@ -14,13 +14,13 @@ from pathlib import Path
 import numpy as np
 
 from etv_core import contract
-from etv_core.errors import ParameterError
+from etv_core.errors import ParameterError, PeakVoltageError
 from etv_core.gains_format import Gains
 from etv_core.parameters import PhysicalParams, ReducedParams, as_parameter_set
 from etv_core.time_scale import time_scale
 from etv_core.ts_model import DEFAULT_D, DEFAULT_REGION, Membership, TSModel, build_ts_model
 from etv_design.lmi import DEFAULT_MARGIN, fmt_eigs, fmt_matrix
-from etv_design.nuio_design import NUIODesign, default_beta, design_nuio
+from etv_design.nuio_design import NUIODesign, default_beta, design_nuio, fixed_eigs
 from etv_design.pdc_design import DEFAULT_ALPHA, PDCDesign, design_pdc
 
 DEFAULT_OBSERVER_RADIUS = contract.LOOP_RATE_HZ / 5.0
@@ -225,7 +225,11 @@ def loop_design(params: PhysicalParams | ReducedParams | str = "dv-e5") -> dict:
     as they are. The observer's ``beta`` never exceeds what the body's structure allows
     (:func:`etv_design.nuio_design.default_beta`: 0.9 of its slowest invariant zero's rate,
     ``1 - av`` for ``D = [1, 1]``; 51.8 1/s on dv-e5): a body damped less than its speed
-    suggests (av = -22.8 1/s at c = 0.72) gets that, not a design error."""
+    suggests (av = -22.8 1/s at c = 0.72) gets that, not a design error; and a body damped
+    so strongly that its invariant zero lies outside the observer's pole disk (200 1/s;
+    ``Kt Kv / (R J)`` 5-8 x dv-e5's, e.g. a light plate on a strong motor) gets the disk
+    widened to hold it
+    (``obs_radius``, :data:`DISK_MARGIN`)."""
     body = as_parameter_set(params)
     try:
         c = time_scale(body)
@@ -233,11 +237,54 @@ def loop_design(params: PhysicalParams | ReducedParams | str = "dv-e5") -> dict:
         return dict(LOOP_DESIGN)
     out = {k: (v * c if k in SCALED else v) for k, v in LOOP_DESIGN.items()}
     out["region"] = (LOOP_REGION[0], LOOP_REGION[1] * c)
-    bound = default_beta(build_ts_model(body, LOOP_DESIGN["variant"]))
-    out["beta"] = min(out["beta"], bound)
+    model = build_ts_model(body, LOOP_DESIGN["variant"])
+    out["beta"] = min(out["beta"], default_beta(model))
+    fastest = max((abs(z) for f in fixed_eigs(model) for z in f), default=0.0)
+    if fastest >= DEFAULT_OBSERVER_RADIUS:  # a strongly damped body's zero, out of the disk
+        out["obs_radius"] = DISK_MARGIN * fastest
     return out
 
 
+DISK_MARGIN = 1.25
+"""A fixed observer eigenvalue outside the pole disk widens the disk to this times its
+modulus (the observer is discretised exactly per rule: a pole at 400 1/s is exp(-0.4) a
+tick at 1 kHz)."""
+ALPHA_STEPS = 6
+"""Halvings and then bisection steps :func:`loop_synthesis` takes over alpha."""
+
+
+def loop_synthesis(params: PhysicalParams | ReducedParams | str = "dv-e5", **overrides) -> Design:
+    """:func:`design` of :func:`loop_design` (``overrides`` replace its entries). A motor
+    too weak for the loop's decay rate on the certified box (the peak voltage over the
+    headroom the spring and friction leave, :class:`PeakVoltageError`; Kt 0.4-0.7 x dv-e5's)
+    gets the largest alpha that fits, within 1/2^ALPHA_STEPS of the loop's (halved, then
+    bisected), unless ``alpha`` was given."""
+    loop = {**loop_design(params), **overrides}
+    try:
+        return design(params, **loop)
+    except PeakVoltageError:
+        if "alpha" in overrides:
+            raise
+    hi, lo, best = float(loop["alpha"]), None, None
+    alpha = hi
+    for _ in range(ALPHA_STEPS):  # halve until it fits
+        alpha *= 0.5
+        try:
+            best, lo = design(params, **{**loop, "alpha": alpha}), alpha
+            break
+        except PeakVoltageError:
+            hi = alpha
+    if best is None or lo is None:
+        return design(params, **{**loop, "alpha": alpha})  # raises with the smallest alpha
+    for _ in range(ALPHA_STEPS):  # bisect between what fits and what does not
+        mid = 0.5 * (lo + hi)
+        try:
+            best, lo = design(params, **{**loop, "alpha": mid}), mid
+        except PeakVoltageError:
+            hi = mid
+    return best
+
+
 def loop_gains(params: str = "dv-e5", **overrides) -> Gains:
-    """Gains of :func:`loop_design` (``overrides`` replace its entries) for ``params``."""
-    return design(params, **{**loop_design(params), **overrides}).gains
+    """Gains of :func:`loop_synthesis` for ``params``."""
+    return loop_synthesis(params, **overrides).gains

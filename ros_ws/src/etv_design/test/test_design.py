@@ -370,6 +370,39 @@ def test_loop_design_keeps_the_observer_below_the_body_invariant_zero():
     assert loop["alpha"] == pytest.approx(c * LOOP_DESIGN["alpha"], rel=1e-12)  # unchanged
 
 
+def test_loop_synthesis_lowers_alpha_for_a_motor_too_weak_for_it():
+    from etv_core.errors import PeakVoltageError
+    from etv_core.parameters import PhysicalParams
+    from etv_design.synthesis import loop_design, loop_synthesis
+
+    p = PhysicalParams()
+    weak = dataclasses.replace(p, Kt=0.45 * p.Kt, Kv=0.45 * p.Kv, R=1.4 * p.R)
+    loop = loop_design(weak)
+    with pytest.raises(PeakVoltageError):
+        design(weak, **loop)  # the headroom left by spring and friction: about 2 V
+    d = loop_synthesis(weak)
+    assert d.pdc.certificate.passed and d.nuio.certificate.passed
+    assert 0.5 * loop["alpha"] < d.pdc.alpha < loop["alpha"]
+    assert d.pdc.peak_voltage <= d.pdc.u_max
+    with pytest.raises(PeakVoltageError):  # to fit the alpha given, nothing is lowered
+        loop_synthesis(weak, alpha=loop["alpha"])
+
+
+def test_loop_design_widens_the_observer_disk_for_a_strongly_damped_body():
+    from etv_core.parameters import PhysicalParams
+    from etv_design.synthesis import DEFAULT_OBSERVER_RADIUS, loop_design
+
+    p = PhysicalParams()  # a light plate on a strong motor: Kt Kv / (R J) 7.3 x dv-e5's
+    body = dataclasses.replace(p, J=0.45 * p.J, Kt=1.4 * p.Kt, Kv=1.4 * p.Kv, R=0.6 * p.R)
+    zero = 1.0 - body.reduced().av  # the observer's invariant zero, fixed for any gain
+    assert zero > DEFAULT_OBSERVER_RADIUS
+    loop = loop_design(body)
+    assert loop["obs_radius"] == pytest.approx(1.25 * zero, rel=1e-6)
+    d = design(body, **loop)
+    assert d.nuio.certificate.passed and d.pdc.certificate.passed
+    assert "obs_radius" not in loop_design(p)  # dv-e5's zero is at 51.8 1/s
+
+
 def test_cli_defaults_are_the_loop_design_at_the_body_time_scale(tmp_path, capsys):
     from etv_core.parameters import PhysicalParams, as_dict
 
