@@ -70,8 +70,8 @@ SPECS = {
     ),
     "hunt_cut": Spec(
         "T-S law: factor on the friction compensation per reversal of a plate hunting "
-        "around its set point (0.7 for a body that hunts), 1 = off (default: on +-20 % "
-        "bodies it costs more small steps than it saves, docs/CONTROL.md)",
+        "around its set point at a cycle's period (default 0.7), 1 = off; restored at "
+        "each new set point (docs/CONTROL.md, Hunting guard)",
         0.01,
         1.0,
     ),

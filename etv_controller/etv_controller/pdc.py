@@ -116,7 +116,7 @@ class ControllerConfig:
     fallback_ticks: int = 10  # consecutive rejected ticks before the safe 0 V command
     gain_rate: float = 0.8  # T-S law: step of the learned motor-gain ratio per hold, 0 = off
     gain_deadband: float = 0.05  # the learned ratio's distance from 1 ignored (friction scatter)
-    hunt_cut: float = 1.0  # T-S law: compensation's factor per hunt reversal, 1 = off (default)
+    hunt_cut: float = 0.7  # T-S law: compensation's factor per hunt reversal (default), 1 = off
     adapt: bool = True  # T-S law: estimate the body's coefficients online and use them
     eso_bandwidth: float = 300.0  # T-S law: torque observer's triple pole [1/s], 0 = off
     eso_zone: float = 0.01  # T-S law: |y_d - x_hat_1| beyond which its velocity is used [rad]

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from etv_controller.hunting import CHAIN, FLOOR, NEAR, STALL, HuntingGuard
+from etv_controller.hunting import CHAIN, FLOOR, HALF, NEAR, SPACING, STALL, HuntingGuard
 from etv_controller.pdc import ControllerConfig
 from etv_core.errors import ParameterError
 
@@ -43,13 +43,40 @@ def test_an_arrival_that_rings_a_few_times_or_a_knock_leaves_the_law_alone():
     assert g.scale == 1.0 and 20e-3 > NEAR
 
 
-def test_sensor_noise_at_rest_never_cuts():
+@pytest.mark.parametrize("noise", [2e-4, 4e-4])  # the campaign's bodies: 1e-4 .. 4e-4
+def test_sensor_noise_at_rest_never_cuts(noise):
     rng = np.random.default_rng(7)
     for offset in (0.0, 3e-4, -6e-4):
         g = HuntingGuard(cut=0.7)
-        noisy = offset + rng.normal(0.0, 2e-4, 20000)
+        noisy = offset + rng.normal(0.0, noise, 20000)
         _feed(g, np.round(noisy / 4e-4) * 4e-4)  # the paper's sensor: 0.2 mrad, 0.4 mrad steps
         assert g.scale == 1.0
+
+
+def _reversals(halves, amplitude=1.5e-3):
+    """Excursions alternating across the set point, ``halves[i]`` ticks each."""
+    return [amplitude * (-1) ** i for i, n in enumerate(halves) for _ in range(n)]
+
+
+def test_reversals_that_are_not_periodic_are_no_cycle():
+    regular = [7] * (CHAIN + 2)
+    g = HuntingGuard(cut=0.7)
+    _feed(g, _reversals(regular))
+    assert g.scale < 1.0  # the same excursions at a cycle's period cut
+    uneven = [4, int(SPACING * 4) + 1] * CHAIN  # each half period SPACING x off the last
+    assert max(uneven) <= HALF
+    for halves in (uneven, [HALF + 1] * (2 * CHAIN)):
+        g = HuntingGuard(cut=0.7)
+        _feed(g, _reversals(halves))
+        assert g.scale == 1.0
+
+
+def test_a_new_set_point_restores_the_full_compensation_for_its_approach():
+    g = HuntingGuard(cut=0.7)
+    _feed(g, _cycle(1.5e-3))
+    assert g.scale == FLOOR
+    g.edge()
+    assert g.scale == 1.0
 
 
 def test_a_plate_stuck_off_its_set_point_restores_the_compensation():
