@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 
 import pytest
+import yaml
 from conftest import next_domain_id
 
 from etv_core.gains_format import save_gains
@@ -263,6 +264,31 @@ def test_etv_run_reference_csv_sets_the_profile_and_duration(tmp_path):
     assert s.duration == 1.5 and s.sections["reference"]["csv_path"] == str(path.resolve())
     assert s.sections["reference"]["kind"] == "csv"
     assert load_scenario("paper").with_reference_file(path, duration=0.7).duration == 0.7
+
+
+@pytest.mark.parametrize(
+    "params,message",
+    [("absent.yaml", "absent.yaml: cannot read"), ("paper-table1", "not a physical set")],
+)
+def test_etv_run_params_errors_are_one_line(tmp_path, capsys, params, message):
+    from etv_bringup.run import main
+
+    rc = main(["--params", params, "--out", str(tmp_path / "bag"), "--quiet"])
+    _assert_one_error(rc, capsys.readouterr().err, message)
+    assert not (tmp_path / "bag").exists()
+
+
+def test_etv_run_params_sets_the_plant_and_the_design_set(tmp_path):
+    from etv_bringup.scenario import load_scenario
+    from etv_core.parameters import PhysicalParams, as_dict
+
+    p = PhysicalParams()
+    body = dataclasses.replace(p, Kt=0.8 * p.Kt, Kv=0.8 * p.Kv, J=1.1 * p.J)
+    path = tmp_path / "body.yaml"
+    path.write_text(yaml.safe_dump({"/**": {"ros__parameters": as_dict(body)}}))
+    s = load_scenario("paper").with_overrides(params=str(path))
+    assert s.params == str(path) and s.plant_params() == body
+    assert s.node_parameters()["etv_plant"]["Kt"] == pytest.approx(body.Kt)
 
 
 # --- etv-design: params files ---------------------------------------------------------------

@@ -982,6 +982,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--seed", type=int, help="override the scenario's seed")
     parser.add_argument(
+        "--params",
+        metavar="SET",
+        help="run another body: the parameter set of the plant and of the gains' design (a "
+        "shipped name, e.g. dv-e5, or a params file such as etv-identify writes); the "
+        "scenario's plant overrides still apply",
+    )
+    parser.add_argument(
         "--controller",
         choices=CONTROLLERS,
         help="control strategy: ts-pdc (the paper's T-S PDC + NUIO), "
@@ -1102,7 +1109,9 @@ def main(argv: list[str] | None = None) -> int:
     stop_on_sigterm()  # stop like Ctrl-C: close the bag
     reservation = None
     try:
-        scenario = load_scenario(opts.scenario).with_overrides(opts.duration, opts.seed)
+        scenario = load_scenario(opts.scenario).with_overrides(
+            opts.duration, opts.seed, opts.params
+        )
         if opts.reference is not None:
             scenario = scenario.with_reference_file(opts.reference, opts.duration)
         if opts.controller is not None:

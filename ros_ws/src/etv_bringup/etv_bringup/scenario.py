@@ -80,11 +80,21 @@ class Scenario:
                 f"{', '.join(NODE_NAMES)}, got {list(self.nodes)}"
             )
 
-    def with_overrides(self, duration: float | None = None, seed: int | None = None) -> Scenario:
+    def with_overrides(
+        self, duration: float | None = None, seed: int | None = None, params: str | None = None
+    ) -> Scenario:
+        """This scenario with another duration, seed or parameter set (the plant's and the
+        gains' design's: a shipped name or a params file); a set the plant cannot simulate
+        is a :class:`ParameterError`."""
         changes: dict[str, Any] = {
-            k: v for k, v in (("duration", duration), ("seed", seed)) if v is not None
+            k: v
+            for k, v in (("duration", duration), ("seed", seed), ("params", params))
+            if v is not None
         }
-        return dataclasses.replace(self, **changes)
+        out = dataclasses.replace(self, **changes)
+        if params is not None:
+            out.physical()
+        return out
 
     def with_reference_file(self, path: str | Path, duration: float | None = None) -> Scenario:
         """This scenario following the ``time,angle`` CSV ``path`` (linear interpolation),
