@@ -52,7 +52,8 @@ SWITCH = 20.0
 """Summed squared residual (in units of the residual's variance) by which a limp-home
 candidate must beat the current one before the estimate moves to it."""
 STUCK = 1e-3
-"""[rad] the last 4 angles lie within this: the plate is stuck (2.5 sensor quanta)."""
+"""[rad] a window of the last angles lies within this: the plate is stuck (2.5 sensor
+quanta; here the last 4, in the law the rest window)."""
 DETENT = 3e-3
 """[rad] a stuck plate this close to a candidate may sit in that candidate's detent, where
 the preload takes any value within +-lam: it says nothing about that candidate."""

@@ -62,12 +62,12 @@ class BrakingCurve:
         k = gains.K[:, 0, :].mean(axis=0)
         self.ratio = float(k[1] / k[0])  # K2 / K1 [s]
         self.k = -float(gains.A[0, 1, 1])
-        self.drive = abs(float(gains.B[0, 1, 0])) * v_supply
+        self.b = abs(float(gains.B[0, 1, 0]))
+        self.drive = self.b * v_supply
         self.plate = gains.reduced_params()
         self.box = float(box)
         self.armed = False
         self.k1, self.v_supply = float(k[0]), float(v_supply)
-        self.b = abs(float(gains.B[0, 1, 0]))
         body = as_parameter_set(gains.params)
         self.tau = body.L / body.R  # the current's lag
         kr = self.k * self.ratio

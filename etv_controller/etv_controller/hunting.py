@@ -52,9 +52,6 @@ class HuntingGuard:
 
     def __init__(self, cut: float):
         self.cut = float(cut)
-        self.reset()
-
-    def reset(self) -> None:
         self.edge()
 
     def edge(self) -> None:

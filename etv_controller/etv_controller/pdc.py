@@ -47,7 +47,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from etv_controller.body_estimate import BodyEstimate
+from etv_controller.body_estimate import STUCK, BodyEstimate
 from etv_controller.braking import BrakingCurve
 from etv_controller.hunting import HuntingGuard
 from etv_controller.reference_ff import ReferenceDerivatives
@@ -66,10 +66,6 @@ REST_WINDOW = 5
 EDGE_HOLDOFF = 10
 """[ticks] after a reference edge the integrator waits this long before it may judge the
 plate at rest (the plate needs 2-3 ticks to break away: current rise L/R = 1 ms)."""
-
-
-STUCK = 1e-3
-"""[rad] the angle window within this (2.5 sensor quanta): the plate is stuck."""
 
 
 VELOCITY_SIGN = 0.3
@@ -251,7 +247,7 @@ class PDCController:
         self.z = 0.0
         self.u = 0.0
         self._gain.g = 1.0
-        self._hunt.reset()
+        self._hunt.edge()
         self._hold = None
         self._ref.reset()
         self._braking.reset()

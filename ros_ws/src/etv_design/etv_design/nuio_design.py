@@ -169,20 +169,18 @@ def _projected(model: TSModel):
 def fixed_eigs(model: TSModel) -> tuple[tuple[complex, ...], ...]:
     """Per rule, the eigenvalues of ``N_i`` that no observer gain moves (the invariant
     zeros of ``(A_i, D, C)``): a decay rate ``beta`` must stay below their rates."""
-    C = _common(model.C, "C")
     _, _, has_y, P, W = _projected(model)
-    return tuple(
-        fixed_modes(P[i], np.vstack([C, W[i]]) if has_y else C) for i in range(model.rules)
-    )
+    return _fixed(_common(model.C, "C"), has_y, P, W)
 
 
-def default_beta(model: TSModel, radius: float | None = DEFAULT_RADIUS) -> float:
-    """The decay rate ``beta=None`` takes: :data:`BETA_FRACTION` of the slowest fixed
-    eigenvalue's rate (a quarter of ``radius`` when none is fixed)."""
-    return _default_beta(fixed_eigs(model), radius)
+def _fixed(C, has_y: bool, P, W) -> tuple[tuple[complex, ...], ...]:
+    return tuple(fixed_modes(p, np.vstack([C, w]) if has_y else C) for p, w in zip(P, W))
 
 
-def _default_beta(fixed, radius) -> float:
+def default_beta(fixed, radius: float | None = DEFAULT_RADIUS) -> float:
+    """The decay rate ``beta=None`` takes for the fixed eigenvalues ``fixed``
+    (:func:`fixed_eigs`): :data:`BETA_FRACTION` of the slowest one's rate (a quarter of
+    ``radius`` when none is fixed)."""
     rates = [-z.real for f in fixed for z in f]
     if rates:
         return BETA_FRACTION * min(rates)
@@ -256,7 +254,7 @@ def design_nuio(
     C = _common(model.C, "C")
     n, p = C.shape[1], C.shape[0]
     U, V, has_y, P, W = _projected(model)
-    fixed = fixed_eigs(model)
+    fixed = _fixed(C, has_y, P, W)
     for i, f in enumerate(fixed):
         for z in f:
             if z.real >= 0.0:
@@ -265,7 +263,7 @@ def design_nuio(
                     f"satisfies (33) whatever the observer gain"
                 )
     if beta is None:
-        beta = _default_beta(fixed, radius)
+        beta = default_beta(fixed, radius)
     for i, f in enumerate(fixed):
         for z in f:
             where = _where(i, z)

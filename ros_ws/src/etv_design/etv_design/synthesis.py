@@ -238,8 +238,9 @@ def loop_design(params: PhysicalParams | ReducedParams | str = "dv-e5") -> dict:
     out = {k: (v * c if k in SCALED else v) for k, v in LOOP_DESIGN.items()}
     out["region"] = (LOOP_REGION[0], LOOP_REGION[1] * c)
     model = build_ts_model(body, LOOP_DESIGN["variant"])
-    out["beta"] = min(out["beta"], default_beta(model))
-    fastest = max((abs(z) for f in fixed_eigs(model) for z in f), default=0.0)
+    fixed = fixed_eigs(model)
+    out["beta"] = min(out["beta"], default_beta(fixed))
+    fastest = max((abs(z) for f in fixed for z in f), default=0.0)
     if fastest >= DEFAULT_OBSERVER_RADIUS:  # a strongly damped body's zero, out of the disk
         out["obs_radius"] = DISK_MARGIN * fastest
     return out
@@ -265,17 +266,16 @@ def loop_synthesis(params: PhysicalParams | ReducedParams | str = "dv-e5", **ove
     except PeakVoltageError:
         if "alpha" in overrides:
             raise
-    hi, lo, best = float(loop["alpha"]), None, None
-    alpha = hi
-    for _ in range(ALPHA_STEPS):  # halve until it fits
-        alpha *= 0.5
+    hi = float(loop["alpha"])
+    for i in range(ALPHA_STEPS):  # halve until it fits
+        lo = 0.5 * hi
         try:
-            best, lo = design(params, **{**loop, "alpha": alpha}), alpha
+            best = design(params, **{**loop, "alpha": lo})
             break
         except PeakVoltageError:
-            hi = alpha
-    if best is None or lo is None:
-        return design(params, **{**loop, "alpha": alpha})  # raises with the smallest alpha
+            if i == ALPHA_STEPS - 1:
+                raise  # not even at 1/2^ALPHA_STEPS of the loop's alpha
+            hi = lo
     for _ in range(ALPHA_STEPS):  # bisect between what fits and what does not
         mid = 0.5 * (lo + hi)
         try:
