@@ -74,5 +74,6 @@ def spin_until(executor, predicate, timeout: float = 10.0) -> bool:
 
 STARVED_REALTIME_EXITS = (8, 16, 24)
 """Exit codes a realtime run may truthfully end with on a busy 2-core machine: a process
-starved for 50 ms makes the controller fall back and recover (8) or the plant's watchdog
-open the bridge for a while (16), or both; tests of other features accept them."""
+starved for 50 ms makes the controller fall back and recover (8; a starvation the run's end
+cuts short leaves the last fallback on) or the plant's watchdog open the bridge for a while
+(16), or both; tests of other features accept them."""

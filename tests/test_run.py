@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -37,6 +38,19 @@ def _assert_realtime_promise(bag) -> None:
     theta = bag.topics[contract.TRUTH_ANGLE].values
     params = load_scenario("paper").physical()
     assert params.theta_min <= theta.min() and theta.max() <= params.theta_max
+
+
+def _assert_starvation_reported(output: str, code: int, bag) -> None:
+    """A starved realtime run's summary names its exit status, and every fallback of the
+    controller recovered but perhaps the last, which the end of the run cut short: the
+    controller's last power-stage request in the bag is off."""
+    assert f"(exit {code})" in output, output
+    for times, recovered in re.findall(
+        r"fallback: \S+: (\d+) time\(s\), \d+ ticks, (\d+) recovered", output
+    ):
+        assert int(times) - int(recovered) in (0, 1), output
+        if int(times) > int(recovered):
+            assert bag.topics[contract.POWER_STAGE].values[-1] == contract.POWER_STAGE_OFF, output
 
 
 def _values(bag_dir):
@@ -165,13 +179,13 @@ def test_many_processes(tmp_path, mode):
         str(next_domain_id()),
     ]
     proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=240)
-    if mode == "realtime" and proc.returncode in STARVED_REALTIME_EXITS:
-        # the exit status says so, the summary names it, and every fallback recovered
-        assert f"(exit {proc.returncode})" in proc.stdout and " 0 recovered" not in proc.stdout
-    else:
+    starved = mode == "realtime" and proc.returncode in STARVED_REALTIME_EXITS
+    if not starved:
         assert proc.returncode == 0, proc.stderr[-2000:]
     assert "Traceback" not in proc.stderr
     bag = read_bag(out)
+    if starved:
+        _assert_starvation_reported(proc.stdout + proc.stderr, proc.returncode, bag)
     angle = bag.topics[contract.TRUTH_ANGLE].values
     if mode == "lockstep":
         assert all(len(bag.topics[t].values) == 1000 for t in contract.DATA_TOPICS)
