@@ -45,6 +45,10 @@ def lazy_main(target: str) -> Callable[..., int]:
 
     def main(*args, **kwargs) -> int:
         module, _, name = target.partition(":")
+        # OpenBLAS reads its thread count when numpy loads, which the import below does: the
+        # loop's 2x2 to 6x6 matrices only pay for its threads' hand-offs (a 6x6 expm took 10-24
+        # ms under load instead of 0.03 ms), and one thread gives the same bits
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
         try:
             run = getattr(importlib.import_module(module), name)
         except KeyboardInterrupt:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 
@@ -49,3 +50,19 @@ def test_ctrl_c_while_the_command_imports_exits_130(tmp_path, monkeypatch):
     monkeypatch.syspath_prepend(str(tmp_path))
     assert lazy_main("slow_to_import:main")() == INTERRUPTED == 130
     assert lazy_main("fine:main")(["a", "b"]) == 2  # arguments and exit code pass through
+
+
+def test_a_command_loads_numpy_with_one_blas_thread_unless_told():
+    """The console scripts' import runs with ``OPENBLAS_NUM_THREADS=1`` by default, a value
+    the user set is kept."""
+    script = (
+        "import os, sys\n"
+        "from etv_core.cli_exit import lazy_main\n"
+        "lazy_main('os.path:join')('a')\n"
+        "print(os.environ['OPENBLAS_NUM_THREADS'])\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    run = [sys.executable, "-c", script]
+    assert subprocess.run(run, env=env, capture_output=True, text=True).stdout == "1\n"
+    env["OPENBLAS_NUM_THREADS"] = "3"
+    assert subprocess.run(run, env=env, capture_output=True, text=True).stdout == "3\n"
