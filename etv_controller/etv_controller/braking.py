@@ -36,9 +36,14 @@ point is instead driven at the supply until the body's braking curve, with the c
 lag ``L / R`` and one tick of delay (``d(v) + v (dt + L/R) <= far``), and from then on the
 command slides on the curve at :data:`AUTHORITY` of the supply, judged on the state
 predicted ``dt + L/R`` ahead with the current the law's own commands have built (its lag
-modelled as in the torque observer): ``u_fb = (V / SLIDE_BAND) (v_c(e_p) - v_p)``. Inside
-the box the linear law as before; on every design with ``reach >= 1`` (dv-e5, and every
-envelope plant, which run dv-e5's design) the law is the one above, bit for bit.
+modelled as in the torque observer): ``u_fb = (V / band) (v_c(e_p) - v_p)``, ``band``
+:data:`SLIDE_BAND` or the speed one period at the supply changes, ``b V dt``, if larger: a
+narrower band asks within one period for more correction than the period makes, and the
+command chattered +-V from tick to tick (seed 3: ``b V dt`` = 4 rad/s; with the back-EMF
+through the current's lag in the velocity estimates, 2 rad/s overshot its 0.3 rad moves by
+up to 1.9 % and stopped one 6 mrad short). Inside the box the linear law as before; on
+every design with ``reach >= 1`` (dv-e5, and every envelope plant, which run dv-e5's
+design) the law is the one above, bit for bit.
 """
 
 from __future__ import annotations
@@ -50,7 +55,8 @@ from etv_core.parameters import as_parameter_set
 AUTHORITY = 0.9
 """Fraction of the supply the switching curve plans its braking with (the rest corrects)."""
 SLIDE_BAND = 2.0
-"""[rad/s] speed error off the switching curve over which the command spans the supply."""
+"""[rad/s] speed error off the switching curve over which the command spans the supply, or
+the speed one period at the supply changes (``b V dt``), whichever is larger."""
 
 
 class BrakingCurve:
@@ -144,4 +150,5 @@ class BrakingCurve:
         e_p = max(far - 0.5 * (v + v_p) * late, 0.0)
         planned = brake - (1.0 - AUTHORITY) * self.drive
         v_c = self.stop_speed(e_p + self.distance(v_in, planned), planned)
-        return self.ratio * v + self.v_supply / (SLIDE_BAND * self.k1) * (v_c - v_p)
+        band = max(SLIDE_BAND, self.drive * dt)  # no more correction than one period makes
+        return self.ratio * v + self.v_supply / (band * self.k1) * (v_c - v_p)

@@ -7,7 +7,9 @@ angle): ``x2' = a21 (x1 - x10) + av x2 + p(x1) + b u + d``, with ``p`` the prelo
 unknown-input direction ``D = 1e3 (1, 1)`` is not matched to ``B``, so a constant ``d``
 leaves its velocity estimate ``d / 51.8 1/s`` off; here ``d`` is a state (``d' = 0``), so a
 constant torque error leaves no velocity bias. The command enters through the current's
-lag ``L / R`` (as in the NUIO), the preload at the measured angle. The observer is the exact
+lag ``L / R`` (as in the NUIO), and so does the back-EMF's share of the current: the
+model is fed ``Kv (omega_hat - lag(omega_hat))`` besides (``kv``, as in the NUIO); the
+preload at the measured angle. The observer is the exact
 zero-order-hold discretisation in current-estimator form (this tick's angle corrects this
 tick's estimate) with its three error poles at ``exp(-bandwidth dt)``: a constant ``d``
 is estimated with the step response of ``(bandwidth / (s + bandwidth))^3``.
@@ -37,17 +39,24 @@ class TorqueObserver:
     first angle)."""
 
     def __init__(
-        self, a21: float, av: float, b: float, x10: float, bandwidth: float, tau: float = 0.0
+        self,
+        a21: float,
+        av: float,
+        b: float,
+        x10: float,
+        bandwidth: float,
+        tau: float = 0.0,
+        kv: float = 0.0,
     ):
         for name, v in (("bandwidth", bandwidth), ("tau", tau)):
             if not (math.isfinite(v) and v >= 0.0):
                 raise ParameterError(f"{name} must be a finite number >= 0, got {v!r}")
         self.a21, self.av, self.b, self.x10 = float(a21), float(av), float(b), float(x10)
-        self.bandwidth, self.tau = float(bandwidth), float(tau)
+        self.bandwidth, self.tau, self.kv = float(bandwidth), float(tau), float(kv)
         self._disc: dict[float, tuple] = {}
         self._rows: dict[float, tuple] = {}  # per dt: rows (phi_i0, phi_i1, phi_i2, gamma_i, L_i)
         self.x: list[float] | None = None
-        self._lag = 0.0
+        self._lag = self._wlag = 0.0  # the command's and the velocity's lag states
 
     @classmethod
     def for_gains(cls, gains, bandwidth: float) -> TorqueObserver:
@@ -61,6 +70,7 @@ class TorqueObserver:
             plate.x10,
             bandwidth,
             body.L / body.R,
+            -plate.a32,
         )
 
     def matrices(self, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -93,15 +103,19 @@ class TorqueObserver:
         model's ``preload`` [rad/s^2], correct with the angle ``y``; the first call (or
         ``dt == 0`` before any) starts at ``(y, 0, 0)``."""
         if self.x is None:
-            self.x, self._lag = [float(y), 0.0, 0.0], 0.0
+            self.x, self._lag, self._wlag = [float(y), 0.0, 0.0], 0.0, 0.0
             return
         if dt <= 0.0:
             return
         u = u_prev
         if self.tau > 0.0:  # mean over the period of u through 1 / (tau s + 1)
             a = math.exp(-dt / self.tau)
+            f = (1.0 - a) * self.tau / dt
             start, self._lag = self._lag, u_prev + (self._lag - u_prev) * a
-            u = u_prev + (start - u_prev) * (1.0 - a) * self.tau / dt
+            u = u_prev + (start - u_prev) * f
+            w = self.x[1]  # and the back-EMF's voltage: kv (w - lag(w))
+            start, self._wlag = self._wlag, w + (self._wlag - w) * a
+            u -= self.kv * (start - w) * f
         rows = self._rows.get(dt)
         if rows is None:  # plain floats: numpy costs more than the arithmetic at 1 kHz
             phi, gamma, gain = self.matrices(dt)

@@ -137,10 +137,24 @@ def test_damped_body_switches_on_its_own_curve_with_the_current_lag(damped, sign
     assert damped.braking and sign * u_fb(damped, seen, sign * v) < 0.0  # braking from here
 
 
-def test_damped_body_slides_on_the_predicted_curve(damped):
-    """Once braking, the command is ``(V / SLIDE_BAND) (v_c(e_p) - v_p)`` on the state
-    predicted ``dt + L/R`` ahead with the current the commands have built."""
+@pytest.mark.parametrize("motor", [1.0, 1.6])
+def test_damped_body_slides_on_the_predicted_curve(tmp_path, motor):
+    """Once braking, the command is ``(V / band) (v_c(e_p) - v_p)`` on the state predicted
+    ``dt + L/R`` ahead with the current the commands have built; ``band`` is SLIDE_BAND or,
+    for a motor whose period at the supply changes the speed by more (``b V dt``), that."""
     from etv_controller.braking import AUTHORITY, SLIDE_BAND
+    from etv_core.parameters import PhysicalParams, as_dict
+
+    p = PhysicalParams()
+    body = dataclasses.replace(p, B=0.05, Kt=p.Kt * motor, Kv=p.Kv * motor)
+    path = tmp_path / "damped.yaml"
+    values = "".join(f"    {k}: {v!r}\n" for k, v in as_dict(body).items())
+    path.write_text("/**:\n  ros__parameters:\n    model: physical\n" + values)
+    damped = BrakingCurve(loop_gains(str(path)), 12.0, BOX)
+    damped.edge()
+    assert damped.switching
+    band = SLIDE_BAND if motor == 1.0 else damped.drive * DT
+    assert band >= SLIDE_BAND and (motor == 1.0 or band > 1.1 * SLIDE_BAND)
 
     y_d, v, e = 0.8, 8.0, 0.05
     damped.braking = True
@@ -154,5 +168,5 @@ def test_damped_body_slides_on_the_predicted_curve(damped):
     e_p = e - BOX - 0.5 * (v + v_p) * late
     planned = brake - (1.0 - AUTHORITY) * damped.drive
     v_c = damped.stop_speed(e_p + damped.distance(BOX / damped.ratio, planned), planned)
-    assert u_fb(damped, seen, v) == pytest.approx(12.0 / SLIDE_BAND * (v_c - v_p), rel=1e-9)
+    assert u_fb(damped, seen, v) == pytest.approx(12.0 / band * (v_c - v_p), rel=1e-9)
     assert damped.error(0.009, v, y_d, DT) == 0.009  # in the box: the linear law

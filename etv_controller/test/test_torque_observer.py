@@ -124,3 +124,42 @@ def test_far_from_the_set_point_the_law_feeds_back_the_observer_velocity(gains, 
         assert true._eso.x[1] == pytest.approx(1.0, abs=1e-3)
     else:
         assert u_true - u_biased == pytest.approx(3.0 * gains.K[0, 0, 1], rel=0.05)
+
+
+def test_the_back_emf_lags_with_the_current(tmp_path):
+    """A body whose back-EMF damps strongly (``b Kv L/R`` 0.17) braking at the supply from
+    full speed: its current lags the back-EMF's voltage too, and the observer that models it
+    (``kv``) follows the plate; with ``kv = 0`` it reads up to 1 rad/s high."""
+    import dataclasses
+
+    from etv_core.parameters import PhysicalParams, as_dict
+
+    p = PhysicalParams()
+    p = dataclasses.replace(p, Kt=p.Kt * 1.5, Kv=p.Kv * 1.5, L=p.L * 1.6)
+    path = tmp_path / "emf.yaml"
+    values = "".join(f"    {k}: {v!r}\n" for k, v in as_dict(p).items())
+    path.write_text("/**:\n  ros__parameters:\n    model: physical\n" + values)
+    g = loop_gains(str(path))
+    m = np.zeros((5, 5))  # (theta, omega, i) of model (8), constant forcing, command
+    m[:3, :3] = [[0, 1, 0], [-p.m1 / p.J, -p.B / p.J, p.Kt / p.J], [0, -p.Kv / p.L, -p.R / p.L]]
+    m[1, 3], m[2, 4] = 1.0, 1.0 / p.L
+    ex = expm(m * DT)
+    force = (p.m1 * p.theta0 - p.D - p.Fs) / p.J  # above limp-home, moving up throughout
+    preload = -p.D / p.J
+    errors = []
+    for kv in (-g.reduced_params().a32, 0.0):
+        obs = TorqueObserver.for_gains(g, 300.0)
+        obs.kv = kv
+        x, u, err = np.array([0.4, 0.0, 0.0]), 12.0, []
+        obs.update(0.0, x[0], 0.0, preload)
+        for k in range(1, 75):
+            x = ex[:3, :3] @ x + ex[:3, 3] * force + ex[:3, 4] * u
+            obs.update(DT, float(x[0]), u, preload)
+            u = 12.0 if k < 69 else -12.0  # drive 69 ms (the torque error settled), brake
+            assert x[1] > 0.0
+            if k >= 69:
+                err.append(obs.x[1] - x[1])
+        errors.append(np.array(err))
+    with_kv, without = errors
+    assert without.max() > 0.9
+    assert np.abs(with_kv).max() < 0.3 * without.max()

@@ -7,6 +7,16 @@ paper's coefficients. The premises are ``z = (y - x10, x_hat_2)``: the measured
 angle and the *estimated* velocity. Theorem 3 assumes known premises, so with
 an estimated one the error is not guaranteed to be invariant to ``d``; the
 closed-loop tests measure how much this matters.
+
+The reduced model takes the armature current as ``(u - Kv x2) / R`` at once. The command
+reaches the core through the current's lag ``L / R`` already (the residual monitor lags
+the command it clamps, :mod:`etv_observer.command_lag`); the back-EMF's share of the
+current lags the velocity just as much, which the core models itself (it needs the
+core's own velocity estimate): it adds ``Kv (x_hat_2 - lag(x_hat_2))`` to the command,
+the voltage by which the lagged back-EMF differs from the instant one. A plate braking
+hard is decelerated by that lag as by a lighter inertia, ``(1 - b Kv L/R)`` times the
+model's (0.95 on dv-e5, 0.78 on the most damped bodies of the loop benchmark); without it
+the estimate read 1-2 rad/s above such a plate as it stopped.
 """
 
 from __future__ import annotations
@@ -16,6 +26,7 @@ import math
 import numpy as np
 
 from etv_design.nuio_design import discretize
+from etv_observer.command_lag import CurrentLag, electrical_lag
 
 
 class NUIO:
@@ -24,17 +35,21 @@ class NUIO:
     The update runs on plain floats (two states, four rules: numpy costs more than the
     arithmetic), skipping rules of weight 0, which adds nothing."""
 
-    def __init__(self, gains):
+    def __init__(self, gains, emf_lag: float | None = None):
+        """``emf_lag``: the back-EMF's lag [s], ``L / R`` of the gains' set when None (0:
+        the reduced model's instant current)."""
         self.gains = gains
         self._membership = gains.membership_functions()
         self._x10 = gains.reduced_params().x10
         self._E = np.asarray(gains.E, dtype=float)[:, 0]
         self._e1, self._e2 = float(self._E[0]), float(self._E[1])
         self._disc: dict[float, tuple] = {}
-        self.v = None
+        self.v: tuple[float, float] | None = None
         self.x_hat = np.zeros(2)
         self._y_prev = 0.0
         self.rejected = 0
+        self._kv = -gains.reduced_params().a32  # the motor's Kv [V s/rad]
+        self._emf = CurrentLag(electrical_lag(gains) if emf_lag is None else emf_lag)
 
     def _matrices(self, dt: float) -> tuple:
         """Per rule ``(phi00, phi01, phi10, phi11, gu0, gu1, gy0, gy1, gf0, gf1)``."""
@@ -57,6 +72,7 @@ class NUIO:
         self.x_hat = np.array([float(y), float(velocity)])
         self.v = (float(y) + self._e1 * y, float(velocity) + self._e2 * y)
         self._y_prev = float(y)
+        self._emf.state = float(velocity)
         return self.x_hat
 
     def update(self, dt: float, y: float, u_prev: float) -> np.ndarray:
@@ -76,6 +92,8 @@ class NUIO:
         if dt == 0.0:
             return self.x_hat
         y_prev = self._y_prev
+        w = float(self.x_hat[1])
+        u_prev += self._kv * (w - self._emf.update(dt, w))  # the back-EMF through the lag
         h = self._membership.weights2(y_prev - self._x10, float(self.x_hat[1]))
         v0, v1 = self.v
         n0 = n1 = 0.0
