@@ -59,7 +59,19 @@ def ros_context(domain_id):
         yield ctx
     finally:
         rclpy.try_shutdown(context=ctx)
-        gc.collect()  # nodes a test left undestroyed leave the graph now, not some tests later
+        _destroy_nodes(ctx)
+
+
+def _destroy_nodes(ctx) -> None:
+    """Destroy the nodes a test left in ``ctx``: while one lives (a failed test's traceback
+    holds its nodes), its DDS participant stays on the domain, and a later test that takes
+    the domain sees it as a foreign run or publisher."""
+    from rclpy.node import Node
+
+    gc.collect()  # what nothing holds any more goes without a search
+    for obj in gc.get_objects():
+        if issubclass(type(obj), Node) and obj.context is ctx:
+            obj.destroy_node()
 
 
 def spin_until(executor, predicate, timeout: float = 10.0) -> bool:
@@ -70,6 +82,25 @@ def spin_until(executor, predicate, timeout: float = 10.0) -> bool:
             return True
         executor.spin_once(timeout_sec=0.01)
     return predicate()
+
+
+def matched(*nodes) -> bool:
+    """Discovery between ``nodes`` is done both ways: each publisher is matched with every
+    subscription of theirs on its topic and each subscription with every publisher (a
+    reader that has not matched a writer yet drops what the writer sends, for good with
+    volatile durability; a graph count or the writer's side alone does not tell)."""
+    pubs: dict[str, list] = {}
+    subs: dict[str, list] = {}
+    for node in nodes:
+        for p in node.publishers:
+            pubs.setdefault(p.topic_name, []).append(p)
+        for s in node.subscriptions:
+            subs.setdefault(s.topic_name, []).append(s)
+    return all(
+        all(p.get_subscription_count() >= len(subs[t]) for p in pubs[t])
+        and all(s.get_publisher_count() >= len(pubs[t]) for s in subs[t])
+        for t in pubs.keys() & subs.keys()
+    )
 
 
 STARVED_REALTIME_EXITS = (8, 16, 24)

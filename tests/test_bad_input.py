@@ -4,17 +4,19 @@ Each node gets NaN, +-inf and absurd magnitudes (+-1e300) on each of its input t
 and bursts of messages faster than its loop rate. It must keep running (one output per
 tick), keep its state finite, reject or clamp the input, count it, and report it on
 ``/diagnostics``. Lockstep is used for the values (deterministic: tick k consumes the
-k-th message), realtime at a slow rate for the bursts (so a burst surely falls between
-two ticks). ``/clock`` jumps and bad runtime parameter values are covered too.
+k-th message), realtime at a slow rate for the bursts (so a burst falls between two
+ticks, or a few on a starved machine: the test counts them). ``/clock`` jumps and bad
+runtime parameter values are covered too.
 """
 
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 import pytest
-from conftest import spin_until
+from conftest import matched, spin_until
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -70,20 +72,12 @@ class Driver(Node):
         return mine[-1] if mine else None
 
 
-def _setup(ctx, node, inputs, outputs, lockstep=True):
+def _setup(ctx, node, inputs, outputs):
     driver = Driver(ctx, inputs, outputs)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
     ex.add_node(driver)
-    assert spin_until(
-        ex,
-        lambda: (
-            all(p.get_subscription_count() > 0 for p in driver.pubs.values())
-            and (driver.clock.get_subscription_count() > 0 or not lockstep)
-            and all(driver.count_publishers(t) > 0 for t in outputs)
-        ),
-        20,
-    )
+    assert spin_until(ex, lambda: matched(node, driver), 20)
     return driver, ex
 
 
@@ -234,20 +228,29 @@ def test_controller_inputs_hold_then_fall_back_then_recover(ros_context, gains_f
 
 # --- bursts: messages faster than the loop rate ----------------------------------------------
 
-SLOW = 20.0  # Hz: 50 ms between ticks, a burst of 30 messages lands inside one
+SLOW = 20.0  # Hz: 50 ms between ticks, a burst of 30 messages lands inside one or a few
 
 
-def _burst(ex, driver, topic, n, value_of, node_loop):
+def _burst(ex, driver, topic, n, value_of, node_loop) -> int:
+    """Publish ``n`` messages on ``topic`` just after a tick; the number of the loop's tick
+    windows they arrived in (one unless a starved process spread them over ticks: spin_once
+    runs one callback, a tick or a message, so each message's window is known)."""
     before = node_loop.tick
     assert spin_until(ex, lambda: node_loop.tick > before, 5)  # just after a tick
+    start = node_loop.received[topic]
     for i in range(n):
         driver.pubs[topic].publish(Float64(data=float(value_of(i))))
-    received = node_loop.received[topic]
-    assert spin_until(
-        ex, lambda: node_loop.received[topic] >= received + n or node_loop.received[topic] >= n, 5
-    )
+    windows = set()
+    deadline = time.monotonic() + 10
+    while node_loop.received[topic] < start + n and time.monotonic() < deadline:
+        got = node_loop.received[topic]
+        ex.spin_once(timeout_sec=0.01)
+        if node_loop.received[topic] > got:
+            windows.add(node_loop.tick)
+    assert node_loop.received[topic] == start + n
     ticks = node_loop.tick
     assert spin_until(ex, lambda: node_loop.tick >= ticks + 3, 5)  # still running
+    return len(windows)
 
 
 @pytest.mark.parametrize("node_kind", ["plant", "observer", "controller"])
@@ -284,7 +287,7 @@ def test_bursts_are_counted_and_the_latest_value_used(ros_context, gains_file, n
             [contract.ESTIMATE_ANGLE, contract.ESTIMATE_VELOCITY, contract.REFERENCE],
             [contract.VOLTAGE],
         )
-    driver, ex = _setup(ros_context, node, inputs, outputs, lockstep=False)
+    driver, ex = _setup(ros_context, node, inputs, outputs)
     for t in inputs:  # one valid message on every input
         driver.pubs[t].publish(Float64(data=0.3 if t != contract.VOLTAGE else 2.0))
     assert spin_until(ex, lambda: all(node.loop.received[t] > 0 for t in inputs), 5)
@@ -292,12 +295,14 @@ def test_bursts_are_counted_and_the_latest_value_used(ros_context, gains_file, n
     burst = [0.3 + 1e-4 * i for i in range(29)] + [0.31]
     for i in (3, 7, 11, 15, 19):
         burst[i] = BAD[(i - 3) // 4]
-    _burst(ex, driver, topic, len(burst), lambda i: burst[i], node.loop)
-    assert node.loop.extra[topic] >= len(burst) - 2
+    windows = _burst(ex, driver, topic, len(burst), lambda i: burst[i], node.loop)
+    assert 0 < node.loop.extra[topic] == len(burst) - windows  # all but each window's first
     assert node.loop.bursts == sum(node.loop.extra.values())
     for t in outputs:
         assert spin_until(ex, lambda: len(driver.seen[t]) > 0, 5)
-        assert np.all(np.isfinite(driver.seen[t])), t
+        finite = np.isfinite(driver.seen[t])
+        first = np.argmax(finite) if node_kind == "observer" else 0  # NaN: no angle yet
+        assert finite[-1] and finite[first:].all(), (t, driver.seen[t])
     node.health.publish()
     assert spin_until(
         ex,
@@ -306,7 +311,7 @@ def test_bursts_are_counted_and_the_latest_value_used(ros_context, gains_file, n
             and int(
                 _values(driver.last_status(node.get_fully_qualified_name()))["loop.burst_messages"]
             )
-            >= len(burst) - 2
+            == node.loop.bursts
         ),
         5,
     )
