@@ -6,7 +6,7 @@ import math
 import time
 
 import pytest
-from conftest import spin_until
+from conftest import matched, spin_until
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -56,6 +56,7 @@ def _setup(ros_context, **kwargs):
     ex = SingleThreadedExecutor(context=ros_context)
     ex.add_node(plant)
     ex.add_node(probe)
+    assert spin_until(ex, lambda: matched(plant, probe), 20)  # what is published arrives
     return plant, probe, ex
 
 
@@ -63,15 +64,6 @@ def test_lockstep_voltage_moves_plate_and_one_message_per_tick(ros_context):
     plant, probe, ex = _setup(ros_context, lockstep=True)
     period = plant.period
     ticks = 200
-    assert spin_until(
-        ex,
-        lambda: (
-            probe.count_publishers(contract.ANGLE) > 0
-            and plant.count_publishers(contract.VOLTAGE) > 0
-        ),
-        10,
-    )
-    assert spin_until(ex, lambda: probe.count_subscribers(contract.CLOCK_TOPIC) > 0, 10)
     for k in range(ticks):
         probe.publish_tick(k, period)
         assert spin_until(ex, lambda: len(probe.seen[contract.ANGLE]) == k + 1, 10), k
@@ -104,14 +96,6 @@ def test_realtime_watchdog_returns_plate_to_limp_home(ros_context):
 
 def test_lockstep_power_stage_request_opens_the_bridge(ros_context):
     plant, probe, ex = _setup(ros_context, lockstep=True, parameter_overrides=[])
-    assert spin_until(
-        ex,
-        lambda: (
-            plant.count_publishers(contract.POWER_STAGE) > 0
-            and probe.count_subscribers(contract.CLOCK_TOPIC) > 0
-        ),
-        10,
-    )
     drive, off = 150, 250  # 12 V drive to the open stop, then an unknown code, then off
     for k in range(drive + off):
         probe.publish_tick(k, plant.period)
@@ -133,14 +117,6 @@ def test_lockstep_power_stage_request_opens_the_bridge(ros_context):
 
 def test_non_finite_commands_are_rejected_and_counted(ros_context):
     plant, probe, ex = _setup(ros_context, lockstep=True)
-    assert spin_until(
-        ex,
-        lambda: (
-            plant.count_publishers(contract.VOLTAGE) > 0
-            and probe.count_subscribers(contract.CLOCK_TOPIC) > 0
-        ),
-        10,
-    )
     commands = [3.0, math.nan, math.inf, -math.inf, 1e300]
     for k in range(len(commands) + 1):
         probe.publish_tick(k, plant.period)
@@ -207,9 +183,11 @@ def test_commands_from_a_second_publisher_are_rejected_and_named(ros_context):
     ex.add_node(intruder)
     applied = probe.seen[contract.TRUTH_VOLTAGE_APPLIED]
 
-    def command_for(seconds: float, evil=None, burst=1, until=lambda: False) -> None:
-        end = time.monotonic() + seconds
-        while time.monotonic() < end and not until():
+    def command_for(ticks: int, evil=None, burst=1, until=lambda: True) -> None:
+        """The owner's 0.5 V (and ``burst`` x 12 V from ``evil``) for ``ticks`` of the plant
+        and until ``until()``: ticks, not seconds (a loaded machine spins fewer in one)."""
+        end, deadline = len(applied) + ticks, time.monotonic() + 60
+        while (len(applied) < end or not until()) and time.monotonic() < deadline:
             probe.voltage.publish(Float64(data=0.5))
             for _ in range(burst if evil is not None else 0):
                 evil.publish(Float64(data=12.0))
@@ -217,7 +195,7 @@ def test_commands_from_a_second_publisher_are_rejected_and_named(ros_context):
                 ex.spin_once(timeout_sec=0.0005)
 
     assert spin_until(ex, lambda: plant.count_publishers(contract.VOLTAGE) == 1, 10)
-    command_for(0.5)
+    command_for(100)
     assert plant._command == 0.5 and applied[-1] == 0.5
     authority = plant.authority[contract.VOLTAGE]
     assert authority.owner.startswith("/probe (gid ")
@@ -225,7 +203,8 @@ def test_commands_from_a_second_publisher_are_rejected_and_named(ros_context):
     evil = intruder.create_publisher(Float64, contract.VOLTAGE, topic_qos())
     assert spin_until(ex, lambda: plant.count_publishers(contract.VOLTAGE) == 2, 10)
     start = len(applied)
-    command_for(0.5, evil)  # a local process publishes 12 V beside the owner's 0.5 V
+    # a local process publishes 12 V beside the owner's 0.5 V
+    command_for(100, evil, until=lambda: authority.rejected > 50)
     assert 12.0 not in applied  # never applied
     assert authority.rejected > 50 and authority.following  # told apart: the owner's followed
     assert applied[start:] and set(applied[start:]) == {0.5}
@@ -234,10 +213,10 @@ def test_commands_from_a_second_publisher_are_rejected_and_named(ros_context):
 
     # The intruder publishes faster until its count reaches the owner's range: the two
     # streams can no longer be told apart, nothing is followed, the watchdog opens the bridge.
-    command_for(30, evil, burst=4, until=lambda: not authority.following)
+    command_for(0, evil, burst=4, until=lambda: not authority.following)
     assert not authority.following
     start = len(applied)
-    command_for(0.5, evil, burst=4)
+    command_for(100, evil, burst=4)
     assert plant.health.counters["watchdog_ticks"] > 0
     assert 12.0 not in applied and max(abs(v) for v in applied[start + 20 :]) < 0.5
     intruder.destroy_publisher(evil)
@@ -246,7 +225,7 @@ def test_commands_from_a_second_publisher_are_rejected_and_named(ros_context):
     while authority.pending or authority.rejected == rejected:  # the queue's depth more
         probe.voltage.publish(Float64(data=0.5))
         ex.spin_once(timeout_sec=0.0)
-    command_for(0.3)  # the owner alone again: followed
+    command_for(60)  # the owner alone again: followed
     assert authority.following and applied[-1] == 0.5 and 12.0 not in applied
     plant.destroy_node()
     probe.destroy_node()
