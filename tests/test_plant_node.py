@@ -183,16 +183,30 @@ def test_commands_from_a_second_publisher_are_rejected_and_named(ros_context):
     ex.add_node(intruder)
     applied = probe.seen[contract.TRUTH_VOLTAGE_APPLIED]
 
+    sent = [0]
+
+    def taken() -> int:  # voltage messages the plant took, accepted or rejected
+        return plant.loop.received[contract.VOLTAGE] + plant.authority[contract.VOLTAGE].rejected
+
+    def send(evil=None, burst=0) -> None:
+        """The owner's 0.5 V and ``burst`` x 12 V from ``evil``, taken by the plant before
+        the next are sent (a backlog would grow on a loaded machine until the plant's
+        queue dropped messages of both writers)."""
+        probe.voltage.publish(Float64(data=0.5))
+        for _ in range(burst):
+            evil.publish(Float64(data=12.0))
+        sent[0] += 1 + burst
+        ex.spin_once(timeout_sec=0.0005)
+        deadline = time.monotonic() + 10
+        while taken() < sent[0] and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.0005)
+
     def command_for(ticks: int, evil=None, burst=1, until=lambda: True) -> None:
-        """The owner's 0.5 V (and ``burst`` x 12 V from ``evil``) for ``ticks`` of the plant
-        and until ``until()``: ticks, not seconds (a loaded machine spins fewer in one)."""
+        """Send for ``ticks`` of the plant and until ``until()``: ticks, not seconds (a
+        loaded machine spins fewer in one)."""
         end, deadline = len(applied) + ticks, time.monotonic() + 60
         while (len(applied) < end or not until()) and time.monotonic() < deadline:
-            probe.voltage.publish(Float64(data=0.5))
-            for _ in range(burst if evil is not None else 0):
-                evil.publish(Float64(data=12.0))
-            for _ in range(8):  # the plant keeps up with both (no backlog beyond its queue)
-                ex.spin_once(timeout_sec=0.0005)
+            send(evil, burst if evil is not None else 0)
 
     assert spin_until(ex, lambda: plant.count_publishers(contract.VOLTAGE) == 1, 10)
     command_for(100)
@@ -201,7 +215,9 @@ def test_commands_from_a_second_publisher_are_rejected_and_named(ros_context):
     assert authority.owner.startswith("/probe (gid ")
 
     evil = intruder.create_publisher(Float64, contract.VOLTAGE, topic_qos())
-    assert spin_until(ex, lambda: plant.count_publishers(contract.VOLTAGE) == 2, 10)
+    assert spin_until(
+        ex, lambda: plant.count_publishers(contract.VOLTAGE) == 2 and matched(plant, intruder), 10
+    )
     start = len(applied)
     # a local process publishes 12 V beside the owner's 0.5 V
     command_for(100, evil, until=lambda: authority.rejected > 50)
@@ -223,8 +239,7 @@ def test_commands_from_a_second_publisher_are_rejected_and_named(ros_context):
     assert spin_until(ex, lambda: plant.count_publishers(contract.VOLTAGE) == 1, 10)
     rejected = authority.rejected
     while authority.pending or authority.rejected == rejected:  # the queue's depth more
-        probe.voltage.publish(Float64(data=0.5))
-        ex.spin_once(timeout_sec=0.0)
+        send()
     command_for(60)  # the owner alone again: followed
     assert authority.following and applied[-1] == 0.5 and 12.0 not in applied
     plant.destroy_node()

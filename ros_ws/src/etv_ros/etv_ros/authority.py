@@ -25,10 +25,12 @@ only when the publisher count changed):
   restarted controller; a process killed with SIGKILL leaves the graph when its DDS
   lease expires, up to 20 s with Fast DDS's defaults).
 
-An intruder whose count reaches the owner's can land one message inside the window;
-the owner's next message then repeats a number already accepted: the two streams
-are **contested** and nothing is followed (the plant's watchdog opens the bridge, the
-safe state) until the owner is alone again and ``holdoff`` messages have passed.
+An intruder whose count reaches the owner's can land one message inside the window
+(a few, if the reader dropped messages and its count skipped past the owner's); the
+owner's next message then repeats a number already accepted or lies beyond the window.
+While another publisher is on the topic, either makes the two streams **contested** and
+nothing is followed (the plant's watchdog opens the bridge, the safe state) until the
+owner is alone again and ``holdoff`` messages have passed.
 Without sequence numbers (another RMW) every message is judged by the graph alone:
 followed only while the owner is the topic's only publisher.
 """
@@ -93,8 +95,10 @@ class CommandAuthority:
             return False
         if self._others:
             last = self._last
-            if seq is None or (last is not None and last - self.window <= seq <= last):
-                self.contested = True  # it repeats the owner's range: cannot be told apart
+            if seq is None or (last is not None and seq >= last - self.window):
+                # it repeats the owner's range, or skips beyond it (the reader dropped
+                # messages: the owner's next one, or an intruder's that passed it)
+                self.contested = True  # cannot be told apart
             return False
         if self.pending or self.contested:  # alone again, after an intrusion
             if self.pending:

@@ -95,3 +95,22 @@ def test_named_source_and_no_sequence_numbers():
     assert not blind.accept(None) and not blind.following
     graph.publishers.pop()
     assert [blind.accept(None) for _ in range(3)] == [False, True, True]
+
+
+def test_a_skip_beyond_the_window_while_an_intruder_is_on_contests():
+    """The reader dropped messages of both writers (a lagging, full queue): the intruder's
+    count skipped into the owner's window, the owner's beyond it; the intruder must not
+    take over (it did: the owner's numbers were rejected as not continuing, the
+    intruder's accepted as continuing)."""
+    graph = FakeGraph()
+    graph.publishers = [("controller", 1)]
+    gate = CommandAuthority(graph, "etv/voltage")
+    assert all(gate.accept(info(s)) for s in range(1, 51))
+    graph.publishers.append(("intruder", 2))
+    for owner, intruder in zip(range(51, 61), range(1, 41, 4)):  # 4 x the owner's rate
+        assert gate.accept(info(owner)) is True
+        assert not any(gate.accept(info(s)) for s in range(intruder, intruder + 4))
+    # 30 rounds dropped: the intruder's next numbers continue the owner's 60, the owner's skip
+    assert gate.accept(info(61)) is True  # the one landing the design cannot tell apart
+    assert gate.accept(info(91)) is False and not gate.following  # the owner's: contested
+    assert not any(gate.accept(info(s)) for s in (62, 63, 92, 64))
