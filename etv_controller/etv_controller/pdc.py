@@ -33,7 +33,10 @@ Strategies:
   Farther than ``eso_zone`` from the reference the velocity feedback and premise use
   the velocity of an extended-state observer whose third state absorbs the lumped torque
   error (:mod:`etv_controller.torque_observer`): the NUIO's drifts when the plant is off
-  design and brakes a knocked plate on a phantom velocity.
+  design and brakes a knocked plate on a phantom velocity. Its model takes the body
+  estimate's ``b`` (not dead-banded): with the design's, a motor weaker than it takes the
+  braking command for more torque than it gives, and the observer read a braking plate
+  slow until its third state caught up (a weak motor's approach braked late).
   See ``docs/CONTROL.md`` for the derivation from (12), (20) and (21).
 * ``paper``: the paper's law (20), ``u = -sum h_i (K_i x_hat + y_d)``, kept so
   users can see that it does not make the angle follow ``y_d``.
@@ -350,6 +353,8 @@ class PDCController:
             y_d - x1, v == 0.0, len(window) > REST_WINDOW and max(window) - min(window) <= STUCK
         )
         if self._eso is not None:
+            if self._theta is not None:  # the torque per volt the body has shown so far
+                self._eso.b = self._theta[4]
             self._eso.update(dt, x1, self.u, self._preload(x1))
             if abs(y_d - x1) > self.config.eso_zone:  # far from the set point: unbiased velocity
                 x2 = self._eso.x[1]

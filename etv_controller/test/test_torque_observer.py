@@ -163,3 +163,52 @@ def test_the_back_emf_lags_with_the_current(tmp_path):
     with_kv, without = errors
     assert without.max() > 0.9
     assert np.abs(with_kv).max() < 0.3 * without.max()
+
+
+def test_a_weak_motor_brakes_as_the_estimated_b_says():
+    """A motor with 0.8 of the design's torque per volt (``Kt = Kv`` -20 %) driven at the
+    supply, then braking at it (exact samples of model (8)): on the design's ``b`` the
+    observer takes the braking voltage for more torque than the motor gives and reads the
+    braking plate up to 1.1 rad/s slow; on the body's ``b`` (what the law feeds it from the
+    online body estimate) never more than 0.1 rad/s slow."""
+    import dataclasses
+
+    from etv_core.parameters import PhysicalParams
+
+    n = PhysicalParams()
+    p = dataclasses.replace(n, Kt=n.Kt * 0.8, Kv=n.Kv * 0.8)
+    g = loop_gains("dv-e5")
+    m = np.zeros((5, 5))  # (theta, omega, i) of model (8), constant forcing, command
+    m[:3, :3] = [[0, 1, 0], [-p.m1 / p.J, -p.B / p.J, p.Kt / p.J], [0, -p.Kv / p.L, -p.R / p.L]]
+    m[1, 3], m[2, 4] = 1.0, 1.0 / p.L
+    ex = expm(m * DT)
+    force = (p.m1 * p.theta0 - p.D - p.Fs) / p.J  # above limp-home, moving up throughout
+    preload = -p.D / p.J
+    slowest = []
+    for b in (None, p.Kt / (p.J * p.R)):
+        obs = TorqueObserver.for_gains(g, 300.0)
+        obs.b = obs.b if b is None else b
+        x, u, err = np.array([0.4, 0.0, 0.0]), 12.0, []
+        obs.update(0.0, x[0], 0.0, preload)
+        for k in range(1, 85):
+            x = ex[:3, :3] @ x + ex[:3, 3] * force + ex[:3, 4] * u
+            obs.update(DT, float(x[0]), u, preload)
+            u = 12.0 if k < 69 else -12.0  # drive 69 ms (the torque error settled), brake
+            if k >= 69 and x[1] > 0.0:
+                err.append(obs.x[1] - x[1])
+        slowest.append(min(err))
+    design, estimated = slowest
+    assert design < -0.9
+    assert estimated > -0.1
+
+
+def test_the_law_feeds_the_observer_the_estimated_b(gains):
+    """The torque observer's ``b`` is the online body estimate's, tick by tick."""
+    ctrl = PDCController(gains, ControllerConfig())
+    assert ctrl._est is not None
+    theta = list(ctrl._est.solve())
+    theta[4] *= 0.8
+    ctrl._est.solve = lambda: tuple(theta)
+    for k in range(3):
+        ctrl.update(DT if k else 0.0, (0.5, 0.0), 0.6)
+    assert ctrl._eso.b == pytest.approx(0.8 * float(gains.B[0, 1, 0]))
