@@ -5,6 +5,8 @@ from __future__ import annotations
 import gc
 import itertools
 import os
+import signal
+import subprocess
 import time
 from collections import deque
 
@@ -101,6 +103,22 @@ def matched(*nodes) -> bool:
         and all(s.get_publisher_count() >= len(pubs[t]) for s in subs[t])
         for t in pubs.keys() & subs.keys()
     )
+
+
+def finish(proc: subprocess.Popen, timeout: float):
+    """``proc.communicate(timeout=timeout)``; a process still running then gets Ctrl-C and,
+    20 s later, SIGKILL, so it leaves the domain before the next test takes it (the
+    ``TimeoutExpired`` is raised again)."""
+    try:
+        return proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.communicate(timeout=20)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.communicate()
+        raise
 
 
 STARVED_REALTIME_EXITS = (8, 16, 24)

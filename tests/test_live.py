@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import next_domain_id
+from conftest import finish, next_domain_id
 
 from etv_bag.bag_reader import read_bag
 from etv_bag.live import LiveError, parse_address
@@ -94,7 +94,7 @@ def test_foxglove_live_view(tmp_path, mode):
     try:
         channels, received = asyncio.run(_watch(port, time.monotonic() + 200))
     finally:
-        stdout, stderr = proc.communicate(timeout=200)
+        stdout, stderr = finish(proc, 200)
     # the live view is what is tested here: a starved realtime run may also end in a fallback,
     # a watchdog trip or recorded samples lost (8, 16, 32), and its exit status says so
     starved = 8 | 16 | 32

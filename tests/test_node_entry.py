@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from conftest import finish
 
 from etv_core.errors import ParameterError
 from etv_core.gains_format import load_gains
@@ -116,6 +117,6 @@ def test_ctrl_c_during_start_up_prints_no_traceback(domain_id):
             break
         time.sleep(0.001)
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    _, err = finish(proc, 60)
     assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
     assert proc.returncode in (0, 130)  # 130 while importing, 0 once the node spun

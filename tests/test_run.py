@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import STARVED_REALTIME_EXITS, next_domain_id
+from conftest import STARVED_REALTIME_EXITS, finish, next_domain_id
 
 from etv_bag.bag_reader import read_bag
 from etv_bringup.run import main as run_main
@@ -51,6 +51,14 @@ def _assert_starvation_reported(output: str, code: int, bag) -> None:
         assert int(times) - int(recovered) in (0, 1), output
         if int(times) > int(recovered):
             assert bag.topics[contract.POWER_STAGE].values[-1] == contract.POWER_STAGE_OFF, output
+
+
+def _kill(procs) -> None:
+    """Kill what a failed ``finish`` of another process left running."""
+    for p in procs:
+        if p.poll() is None:
+            p.kill()
+            p.wait()
 
 
 def _values(bag_dir):
@@ -232,7 +240,10 @@ def test_two_namespaced_loops_share_a_domain_without_crossing(tmp_path):
         )
         for ns, sc in runs.items()
     }
-    outs = {ns: p.communicate(timeout=240)[0] for ns, p in procs.items()}
+    try:
+        outs = {ns: finish(p, 240)[0] for ns, p in procs.items()}
+    finally:
+        _kill(procs.values())
     for ns, p in procs.items():
         assert p.returncode == 0, outs[ns]
     for ns, sc in runs.items():
@@ -303,23 +314,26 @@ def test_two_runs_on_one_domain_cannot_cross(tmp_path):
         for name in ("a", "b")
     ]
     codes = []
-    for name, p in zip(("a", "b"), procs):
-        _, err = p.communicate(timeout=240)
-        err = err.decode()
-        assert "Traceback" not in err
-        codes.append(p.returncode)
-        if p.returncode == 0:
-            bag = read_bag(tmp_path / name)
-            assert all(bag.topics[t].count == 30000 for t in contract.DATA_TOPICS)
-            continue
-        assert p.returncode == 2, err[-2000:]
-        line = next(x for x in err.splitlines() if x.startswith("etv-run: error:"))
-        if "stalled" in line:  # the other run left before this one's next look
-            assert "while a node not yet discovered" in line or "while /etv_" in line
-        else:
-            assert f"ROS_DOMAIN_ID {domain} is not this run's alone: /etv/" in line
-            assert "publishers, expected 1: " in line and "(gid " in line
-        assert "--isolate" in line
+    try:
+        for name, p in zip(("a", "b"), procs):
+            _, err = finish(p, 240)
+            err = err.decode()
+            assert "Traceback" not in err
+            codes.append(p.returncode)
+            if p.returncode == 0:
+                bag = read_bag(tmp_path / name)
+                assert all(bag.topics[t].count == 30000 for t in contract.DATA_TOPICS)
+                continue
+            assert p.returncode == 2, err[-2000:]
+            line = next(x for x in err.splitlines() if x.startswith("etv-run: error:"))
+            if "stalled" in line:  # the other run left before this one's next look
+                assert "while a node not yet discovered" in line or "while /etv_" in line
+            else:
+                assert f"ROS_DOMAIN_ID {domain} is not this run's alone: /etv/" in line
+                assert "publishers, expected 1: " in line and "(gid " in line
+            assert "--isolate" in line
+    finally:
+        _kill(procs)
     assert 2 in codes
 
 
