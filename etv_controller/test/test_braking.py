@@ -69,19 +69,26 @@ def test_only_moves_to_a_new_set_point_are_shaped(curve):
     assert curve.error(0.3, 30.0, 0.8, DT) < 0.3
 
 
-@pytest.fixture
-def damped(tmp_path):
-    """dv-e5 with 5.7 x its viscous damping (``av`` -50.8 -> -70.4 1/s, reach 0.84): a body
-    whose linear line never brakes at the supply, as seeds 2, 3, 7, 11 of the loop benchmark."""
+def _damped_curve(tmp_path, motor: float = 1.0) -> BrakingCurve:
+    """The braking curve of dv-e5 with ``B = 0.05`` and its motor constant times ``motor``,
+    designed for that body, after an edge."""
     from etv_core.parameters import PhysicalParams, as_dict
 
-    body = dataclasses.replace(PhysicalParams(), B=0.05)
+    p = PhysicalParams()
+    body = dataclasses.replace(p, B=0.05, Kt=p.Kt * motor, Kv=p.Kv * motor)
     path = tmp_path / "damped.yaml"
     values = "".join(f"    {k}: {v!r}\n" for k, v in as_dict(body).items())
     path.write_text("/**:\n  ros__parameters:\n    model: physical\n" + values)
     c = BrakingCurve(loop_gains(str(path)), 12.0, BOX)
     c.edge()
     return c
+
+
+@pytest.fixture
+def damped(tmp_path):
+    """dv-e5 with 5.7 x its viscous damping (``av`` -50.8 -> -70.4 1/s, reach 0.84): a body
+    whose linear line never brakes at the supply, as seeds 2, 3, 7, 11 of the loop benchmark."""
+    return _damped_curve(tmp_path)
 
 
 def test_reach_says_whether_the_line_ever_brakes_at_the_supply(curve, damped):
@@ -143,15 +150,8 @@ def test_damped_body_slides_on_the_predicted_curve(tmp_path, motor):
     ``dt + L/R`` ahead with the current the commands have built; ``band`` is SLIDE_BAND or,
     for a motor whose period at the supply changes the speed by more (``b V dt``), that."""
     from etv_controller.braking import AUTHORITY, SLIDE_BAND
-    from etv_core.parameters import PhysicalParams, as_dict
 
-    p = PhysicalParams()
-    body = dataclasses.replace(p, B=0.05, Kt=p.Kt * motor, Kv=p.Kv * motor)
-    path = tmp_path / "damped.yaml"
-    values = "".join(f"    {k}: {v!r}\n" for k, v in as_dict(body).items())
-    path.write_text("/**:\n  ros__parameters:\n    model: physical\n" + values)
-    damped = BrakingCurve(loop_gains(str(path)), 12.0, BOX)
-    damped.edge()
+    damped = _damped_curve(tmp_path, motor)
     assert damped.switching
     band = SLIDE_BAND if motor == 1.0 else damped.drive * DT
     assert band >= SLIDE_BAND and (motor == 1.0 or band > 1.1 * SLIDE_BAND)

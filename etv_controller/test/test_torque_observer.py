@@ -14,6 +14,7 @@ from etv_core.errors import ParameterError
 from etv_design.synthesis import loop_gains
 
 DT = 1e-3
+BRAKE = 69  # [ticks] of driving at the supply before braking in _brake_at_the_supply
 
 
 @pytest.fixture(scope="module")
@@ -126,6 +127,29 @@ def test_far_from_the_set_point_the_law_feeds_back_the_observer_velocity(gains, 
         assert u_true - u_biased == pytest.approx(3.0 * gains.K[0, 0, 1], rel=0.05)
 
 
+def _brake_at_the_supply(body, obs: TorqueObserver, ticks: int):
+    """Exact samples of model (8) (the current included) for ``body`` above limp-home: 69 ms at
+    +12 V (the torque error settles), then -12 V, fed to ``obs`` tick by tick; the observer's
+    velocity error and the plate's velocity at ticks 1 .. ``ticks - 1`` (braking from index
+    ``BRAKE - 1``)."""
+    p = body
+    m = np.zeros((5, 5))  # (theta, omega, i) of model (8), constant forcing, command
+    m[:3, :3] = [[0, 1, 0], [-p.m1 / p.J, -p.B / p.J, p.Kt / p.J], [0, -p.Kv / p.L, -p.R / p.L]]
+    m[1, 3], m[2, 4] = 1.0, 1.0 / p.L
+    ex = expm(m * DT)
+    force = (p.m1 * p.theta0 - p.D - p.Fs) / p.J  # above limp-home, moving up throughout
+    preload = -p.D / p.J
+    x, u, err, speed = np.array([0.4, 0.0, 0.0]), 12.0, [], []
+    obs.update(0.0, x[0], 0.0, preload)
+    for k in range(1, ticks):
+        x = ex[:3, :3] @ x + ex[:3, 3] * force + ex[:3, 4] * u
+        obs.update(DT, float(x[0]), u, preload)
+        u = 12.0 if k < BRAKE else -12.0
+        err.append(obs.x[1] - x[1])
+        speed.append(x[1])
+    return np.array(err), np.array(speed)
+
+
 def test_the_back_emf_lags_with_the_current(tmp_path):
     """A body whose back-EMF damps strongly (``b Kv L/R`` 0.17) braking at the supply from
     full speed: its current lags the back-EMF's voltage too, and the observer that models it
@@ -140,26 +164,13 @@ def test_the_back_emf_lags_with_the_current(tmp_path):
     values = "".join(f"    {k}: {v!r}\n" for k, v in as_dict(p).items())
     path.write_text("/**:\n  ros__parameters:\n    model: physical\n" + values)
     g = loop_gains(str(path))
-    m = np.zeros((5, 5))  # (theta, omega, i) of model (8), constant forcing, command
-    m[:3, :3] = [[0, 1, 0], [-p.m1 / p.J, -p.B / p.J, p.Kt / p.J], [0, -p.Kv / p.L, -p.R / p.L]]
-    m[1, 3], m[2, 4] = 1.0, 1.0 / p.L
-    ex = expm(m * DT)
-    force = (p.m1 * p.theta0 - p.D - p.Fs) / p.J  # above limp-home, moving up throughout
-    preload = -p.D / p.J
     errors = []
     for kv in (-g.reduced_params().a32, 0.0):
         obs = TorqueObserver.for_gains(g, 300.0)
         obs.kv = kv
-        x, u, err = np.array([0.4, 0.0, 0.0]), 12.0, []
-        obs.update(0.0, x[0], 0.0, preload)
-        for k in range(1, 75):
-            x = ex[:3, :3] @ x + ex[:3, 3] * force + ex[:3, 4] * u
-            obs.update(DT, float(x[0]), u, preload)
-            u = 12.0 if k < 69 else -12.0  # drive 69 ms (the torque error settled), brake
-            assert x[1] > 0.0
-            if k >= 69:
-                err.append(obs.x[1] - x[1])
-        errors.append(np.array(err))
+        err, speed = _brake_at_the_supply(p, obs, 75)
+        assert (speed > 0.0).all()
+        errors.append(err[BRAKE - 1 :])
     with_kv, without = errors
     assert without.max() > 0.9
     assert np.abs(with_kv).max() < 0.3 * without.max()
@@ -178,25 +189,13 @@ def test_a_weak_motor_brakes_as_the_estimated_b_says():
     n = PhysicalParams()
     p = dataclasses.replace(n, Kt=n.Kt * 0.8, Kv=n.Kv * 0.8)
     g = loop_gains("dv-e5")
-    m = np.zeros((5, 5))  # (theta, omega, i) of model (8), constant forcing, command
-    m[:3, :3] = [[0, 1, 0], [-p.m1 / p.J, -p.B / p.J, p.Kt / p.J], [0, -p.Kv / p.L, -p.R / p.L]]
-    m[1, 3], m[2, 4] = 1.0, 1.0 / p.L
-    ex = expm(m * DT)
-    force = (p.m1 * p.theta0 - p.D - p.Fs) / p.J  # above limp-home, moving up throughout
-    preload = -p.D / p.J
     slowest = []
     for b in (None, p.Kt / (p.J * p.R)):
         obs = TorqueObserver.for_gains(g, 300.0)
         obs.b = obs.b if b is None else b
-        x, u, err = np.array([0.4, 0.0, 0.0]), 12.0, []
-        obs.update(0.0, x[0], 0.0, preload)
-        for k in range(1, 85):
-            x = ex[:3, :3] @ x + ex[:3, 3] * force + ex[:3, 4] * u
-            obs.update(DT, float(x[0]), u, preload)
-            u = 12.0 if k < 69 else -12.0  # drive 69 ms (the torque error settled), brake
-            if k >= 69 and x[1] > 0.0:
-                err.append(obs.x[1] - x[1])
-        slowest.append(min(err))
+        err, speed = _brake_at_the_supply(p, obs, 85)
+        braking = slice(BRAKE - 1, None)
+        slowest.append(err[braking][speed[braking] > 0.0].min())
     design, estimated = slowest
     assert design < -0.9
     assert estimated > -0.1

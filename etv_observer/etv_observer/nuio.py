@@ -92,9 +92,9 @@ class NUIO:
         if dt == 0.0:
             return self.x_hat
         y_prev = self._y_prev
-        w = float(self.x_hat[1])
-        u_prev += self._kv * (w - self._emf.update(dt, w))  # the back-EMF through the lag
-        h = self._membership.weights2(y_prev - self._x10, float(self.x_hat[1]))
+        x2 = float(self.x_hat[1])
+        u_prev += self._kv * (x2 - self._emf.update(dt, x2))  # the back-EMF through the lag
+        h = self._membership.weights2(y_prev - self._x10, x2)
         v0, v1 = self.v
         n0 = n1 = 0.0
         for w, (a, b, c, d, gu0, gu1, gy0, gy1, gf0, gf1) in zip(h, self._matrices(dt)):
