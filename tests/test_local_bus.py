@@ -1,7 +1,8 @@
 """etv_ros.local_bus in a process of its own (Fast DDS reads the profile that makes a
 process ignore its own endpoints once, at its first participant): local delivery without
 an executor, other participants still served through DDS, the command authority still
-telling the owner's messages from a local intruder's, a deferred publisher's DDS send
+telling the owner's messages from a local intruder's, another process's messages on a
+topic published here dropped and counted, a deferred publisher's DDS send
 after its chain's, held sends at the release."""
 
 from __future__ import annotations
@@ -139,7 +140,26 @@ publish_float(pub, 7.0)
 out["after_intruder"] = loop.received[contract.VOLTAGE] - before
 out["rejected"] = authority.rejected
 out["latest"] = loop._latest[contract.VOLTAGE]
+
+# another process's messages on a topic a publisher here publishes: dropped and counted
+here = make_executor(ctx)
+here.add_node(listener)
+foreign = remote.create_publisher(Float64, topic, topic_qos())
+end = time.monotonic() + 10
+while foreign.get_subscription_count() < 1 and time.monotonic() < end:
+    executor.spin_once(timeout_sec=0.01)
+    here.spin_once(timeout_sec=0.01)
+before = loop.received[contract.VOLTAGE]
+for i in range(4):
+    publish_float(foreign, -5.0)
+resolved = listener.resolve_topic_name(topic)
+end = time.monotonic() + 10
+while bus.foreign.get(resolved, 0) < 4 and time.monotonic() < end:
+    here.spin_once(timeout_sec=0.01)
+out["foreign"] = [bus.foreign.get(resolved, 0), loop.received[contract.VOLTAGE] - before,
+                  authority.rejected, loop._latest[contract.VOLTAGE]]
 print(json.dumps(out))
+here.shutdown()
 executor.shutdown()
 for n in (listener, talker, intruder, remote, watcher):
     n.destroy_node()
@@ -174,3 +194,6 @@ def test_local_bus_delivers_in_process_and_keeps_dds_and_the_authority(tmp_path)
     assert out["held"] == [2000.0, [1000.0, 2000.0], [5.0], True, True]
     assert out["after_intruder"] == 1 and out["rejected"] == 3  # the intruder's dropped
     assert out["latest"] == 7.0  # the owner's command followed
+    # another process on a topic published here (another run): dropped before the tick loop
+    # and the authority, counted for the domain guard
+    assert out["foreign"] == [4, 0, 3, 7.0]

@@ -328,6 +328,8 @@ def test_two_runs_on_one_domain_cannot_cross(tmp_path):
             line = next(x for x in err.splitlines() if x.startswith("etv-run: error:"))
             if "stalled" in line:  # the other run left before this one's next look
                 assert "while a node not yet discovered" in line or "while /etv_" in line
+            elif "another process sent messages on this run's topics (" in line:
+                assert f"ROS_DOMAIN_ID {domain} is not this run's alone: " in line
             else:
                 assert f"ROS_DOMAIN_ID {domain} is not this run's alone: /etv/" in line
                 assert "publishers, expected 1: " in line and "(gid " in line

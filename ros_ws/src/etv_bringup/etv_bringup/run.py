@@ -220,12 +220,17 @@ class _Progress:
 
 
 class _DomainGuard:
-    """Stops the run once a contract topic has a publisher that is not this run's."""
+    """Stops the run once a contract topic has a publisher that is not this run's, or
+    once another process sent a message on a topic this one publishes (the
+    :class:`etv_ros.local_bus.LocalBus` dropped it: it may come and go before the graph
+    shows its publisher)."""
 
     def __init__(self, node, scenario: Scenario, domain_id: int, recorder=None):
+        from etv_ros.local_bus import LocalBus
 
         produced = _produced_topics(scenario)
         self._node, self._domain, self._recorder = node, domain_id, recorder
+        self._bus = LocalBus.of(node.context)
         self._own = {t: int(t in produced) for t in contract.DATA_TOPICS + contract.SAFETY_TOPICS}
         self._next = 0.0
 
@@ -245,7 +250,7 @@ class _DomainGuard:
         if not force and now < self._next:
             return
         self._next = now + GUARD_PERIOD
-        found = foreign_publishers(self._node, self._own)
+        found = foreign_publishers(self._node, self._own) or _foreign_messages(self._bus)
         if found:
             raise RunError(
                 f"ROS_DOMAIN_ID {self._domain} is not this run's alone: {found[0]}; "
@@ -604,8 +609,22 @@ def _init(ctx, domain_id: int, ros_args: tuple[str, ...] | list[str] = ()) -> No
     )
 
 
+def _foreign_messages(bus) -> list[str]:
+    """What other processes sent on topics this process publishes (dropped on ``bus``)."""
+    if bus is None or not bus.foreign:
+        return []
+    topics = ", ".join(f"{n} on {t}" for t, n in sorted(bus.foreign.items()))
+    return [f"another process sent messages on this run's topics ({topics})"]
+
+
 def _intruders(nodes) -> str:
-    """Why an in-process lockstep run may have stalled: commands the plant rejected."""
+    """Why an in-process lockstep run may have stalled: messages another process sent on
+    this run's topics, commands the plant rejected."""
+    from etv_ros.local_bus import LocalBus
+
+    found = _foreign_messages(LocalBus.of(nodes[0].context)) if nodes else []
+    if found:
+        return f": {found[0]} (another run on this domain? use --isolate)"
     for node in nodes:
         for authority in getattr(node, "authority", {}).values():
             if authority.intruders:

@@ -94,13 +94,16 @@ class ClockDispatch:
             self._subscribe(node)
 
     def _subscribe(self, node) -> None:
-        self._host = node
-        self._sub = node.create_subscription(
-            Clock, contract.CLOCK_TOPIC, self._on_clock, clock_qos(), raw=True
-        )
         from etv_ros.local_bus import LocalBus
 
+        self._host = node
         bus = LocalBus.of(node.context)  # a clock master in this process: without DDS
+        on_clock = self._on_clock
+        if bus is not None:  # and another process's /clock is then another run's
+            on_clock = bus.screen(node.resolve_topic_name(contract.CLOCK_TOPIC), on_clock)
+        self._sub = node.create_subscription(
+            Clock, contract.CLOCK_TOPIC, on_clock, clock_qos(), raw=True
+        )
         if bus is not None and not self._on_bus:
             self._on_bus = True
             bus.subscribe(self._sub.topic_name, lambda data, _info: self._on_clock(data))

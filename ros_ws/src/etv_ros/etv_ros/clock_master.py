@@ -64,13 +64,14 @@ class ClockMaster(Node):
         self.yielded = Future()
         """Done when the master pauses (or is finished): spin until it, then :meth:`resume`."""
         self._slice_end = 0.0
-        self._pub = self.create_publisher(Clock, contract.CLOCK_TOPIC, clock_qos())
-        self._sub = self.create_subscription(
-            Float64, contract.relative(answer_topic), self._on_answer, topic_qos(), raw=True
-        )
         from etv_ros.local_bus import LocalBus
 
         bus = LocalBus.of(self.context)
+        self._pub = self.create_publisher(Clock, contract.CLOCK_TOPIC, clock_qos())
+        name, on_answer = contract.relative(answer_topic), self._on_answer
+        if bus is not None:  # another run's answers must not count
+            on_answer = bus.screen(self.resolve_topic_name(name), on_answer)
+        self._sub = self.create_subscription(Float64, name, on_answer, topic_qos(), raw=True)
         if bus is not None:
             bus.subscribe(self._sub.topic_name, lambda data, _info: self._on_answer(data))
 

@@ -19,6 +19,12 @@ publishers to the process's own subscribers directly:
   (``publication_sequence_number``: each publisher counts its publishes from 1, as its
   DDS writer does), so :class:`etv_ros.authority.CommandAuthority` judges a local
   publisher like a remote one, and other processes' messages still come through DDS;
+* a DDS message on a topic an attached publisher of this process publishes is another
+  process's, and under the contract (one publisher per topic) another run's: a
+  subscription screened with :meth:`LocalBus.screen` drops it and counts it by topic
+  (``foreign``), so a second run started on the same domain cannot feed this run's
+  clock, tick loops or clock master before the domain guard sees it (it did: a run
+  stalled at tick 0, with no cause to name);
 * deliveries are queued and run one after another by the first publish of a chain
   (a lockstep tick runs inline, without recursion and without the executor);
 * a publisher attached with ``defer=True`` (a topic no node of another process waits for:
@@ -129,7 +135,9 @@ class LocalBus:
         self._held: deque = deque()  # (handle, data): DDS sends for the release
         self._holding = False
         self._draining = False
+        self._owned: set[str] = set()  # topics an attached publisher publishes
         self.delivered = 0
+        self.foreign: dict[str, int] = {}  # DDS messages dropped on owned topics, by topic
 
     def subscribers(self, topic: str) -> int:
         """Local subscribers of ``topic`` (resolved name)."""
@@ -139,12 +147,31 @@ class LocalBus:
         """``deliver(data, info)`` for every publish on ``topic`` (resolved name) here."""
         self._subscribers.setdefault(topic, []).append(deliver)
 
+    def screen(self, topic: str, callback: Callable) -> Callable:
+        """``callback`` for a DDS subscription of ``topic`` (resolved name), dropping (and
+        counting in ``foreign``) what arrives while a publisher of this process is attached
+        to the topic: another process publishes it too. The signature is kept (rclpy
+        reads it to decide whether to pass the message info)."""
+        import functools
+
+        owned, foreign = self._owned, self.foreign
+
+        @functools.wraps(callback)
+        def screened(*args) -> None:
+            if topic in owned:
+                foreign[topic] = foreign.get(topic, 0) + 1
+                return
+            callback(*args)
+
+        return screened
+
     def attach(self, publisher, defer: bool = False) -> None:
         """Let ``publisher.publish`` also deliver to this process's subscribers; ``defer``:
         its DDS send waits for the end of the chain it is published in."""
         from rclpy.serialization import serialize_message
 
         subscribers = self._subscribers.setdefault(publisher.topic_name, [])
+        self._owned.add(publisher.topic_name)
         handle, pending, count = publisher.handle, self._pending, [0]
         deferred, held = self._deferred, self._held
         remote = [0, 0]  # publishes until the next look; other processes' readers at the last

@@ -161,9 +161,10 @@ class TickLoop:
         self._subs = []
         for i in self._inputs:
             remote, local = self._make_cb(i.topic)
-            sub = node.create_subscription(
-                Float64, contract.relative(i.topic), remote, topic_qos(), raw=True
-            )
+            name = contract.relative(i.topic)
+            if bus is not None:  # a topic this process publishes: not another process's
+                remote = bus.screen(node.resolve_topic_name(name), remote)
+            sub = node.create_subscription(Float64, name, remote, topic_qos(), raw=True)
             self._subs.append(sub)
             if bus is not None:
                 bus.subscribe(sub.topic_name, local)
