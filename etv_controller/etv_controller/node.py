@@ -214,8 +214,8 @@ class ControllerNode(Node):
         stage = contract.POWER_STAGE_OFF if monitor.fault else safe.power_stage
         if monitor.fault:
             u = SAFE_VOLTAGE
+        publish_float(self._pub, u)  # first: the clock master and the plant wait for it
         publish_float(self._stage_pub, stage)
-        publish_float(self._pub, u)
         c = self.health.counters
         c["rejected_inputs"] = safe.rejected
         c["fallbacks"] = safe.fallbacks

@@ -188,11 +188,12 @@ class PlantNode(Node):
         )
         self.period = 1.0 / rate
         qos = topic_qos()
-        topics = (contract.ANGLE,) + contract.TRUTH_TOPICS
-        self._pubs = [self.create_publisher(Float64, contract.relative(t), qos) for t in topics]
-        self._sensor_pubs = [
+        # what the observer and the controller wait for first, the truth (the bag's) last:
+        # with the nodes in other processes each send delays the next one by 15-40 us
+        waited = (contract.ANGLE, contract.SENSOR_1, contract.SENSOR_2, contract.POWER_STAGE_STATUS)
+        self._pubs = [
             self.create_publisher(Float64, contract.relative(t), qos)
-            for t in (contract.SENSOR_1, contract.SENSOR_2, contract.POWER_STAGE_STATUS)
+            for t in waited + contract.TRUTH_TOPICS
         ]
         self.health = Health(self, "etv_plant")
         self._command = 0.0
@@ -303,11 +304,8 @@ class PlantNode(Node):
             for name, n in self.injector.ticks.items():
                 if n:
                     self.health.counters["injected." + name] = n
-        for pub, value in zip(
-            self._pubs, (y, out.theta, out.omega, out.current, out.voltage_applied, out.disturbance)
-        ):
-            publish_float(pub, value)
-        for pub, value in zip(self._sensor_pubs, (y, y2, CODE_OF[stage])):
+        values = (y, y, y2, CODE_OF[stage], out.theta, out.omega, out.current)
+        for pub, value in zip(self._pubs, values + (out.voltage_applied, out.disturbance)):
             publish_float(pub, value)
         foreign = sum(a.rejected for a in self.authority.values())
         if foreign:
