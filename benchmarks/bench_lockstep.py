@@ -16,6 +16,10 @@ wall-clock speed, the CPU time of the process over the same span (every thread: 
 recorder) per tick, and the speed that CPU time alone would allow (what an unloaded core
 would give): on a shared machine the wall-clock figure also counts the time other work held the CPU.
 
+For ``many`` it also prints where the first repeat's tick goes: the median time each topic
+was sent after its tick's ``/clock`` (the publishers' source timestamps in the bag; every
+topic there crosses DDS, so the stamps are the senders' wall clock).
+
 Run: .venv/bin/python benchmarks/bench_lockstep.py [--duration 10] [--repeats 3]
      [--processes one|two|many|all] [--ring-rounds 5000]
 """
@@ -37,6 +41,27 @@ GOAL = 5.0  # one process [x real time]
 GOAL_TWO = 3.0  # two processes [x real time]
 GOAL_MANY_OF_RING = 0.6  # many: fraction of the 4-process ring
 RING = {"two": 2, "many": 4}  # processes a lockstep tick passes through
+
+
+def tick_timeline(bag_dir: Path) -> list[str]:
+    """``topic: median and p90 of (its send - its tick's /clock send) [us]`` by median."""
+    import numpy as np
+
+    from etv_bag.bag_reader import read_bag
+
+    topics = read_bag(bag_dir, decode_all=False).topics
+    clock = topics["/clock"].publish_time.astype(np.int64)
+    skip = clock.size // 10  # start-up
+    rows = []
+    for name, data in topics.items():
+        if data.count != clock.size or name == "/clock":
+            continue
+        lag = (data.publish_time.astype(np.int64) - clock)[skip:] * 1e-3
+        rows.append((float(np.median(lag)), float(np.percentile(lag, 90)), name))
+    period = np.diff(clock)[skip:] * 1e-3
+    lines = [f"    {name:<28} {p50:7.0f} {p90:7.0f}" for p50, p90, name in sorted(rows)]
+    lines.append(f"    {'next /clock':<28} {np.median(period):7.0f} {np.percentile(period, 90):7.0f}")
+    return lines
 
 
 def main(argv=None) -> int:
@@ -96,6 +121,9 @@ def main(argv=None) -> int:
                     flush=True,
                 )
                 gains = gains or load_gains(result.bag / "gains.yaml")
+                if layout == "many" and i == 0:
+                    print("  where a tick goes: sent after its /clock, p50 and p90 [us]")
+                    print("\n".join(tick_timeline(result.bag)), flush=True)
                 if layout in RING:
                     from ring import ring_speed
 
