@@ -58,10 +58,10 @@ def tick_timeline(bag_dir: Path) -> list[str]:
             continue
         lag = (data.publish_time.astype(np.int64) - clock)[skip:] * 1e-3
         rows.append((float(np.median(lag)), float(np.percentile(lag, 90)), name))
+    rows.sort()
     period = np.diff(clock)[skip:] * 1e-3
-    lines = [f"    {name:<28} {p50:7.0f} {p90:7.0f}" for p50, p90, name in sorted(rows)]
-    lines.append(f"    {'next /clock':<28} {np.median(period):7.0f} {np.percentile(period, 90):7.0f}")
-    return lines
+    rows.append((float(np.median(period)), float(np.percentile(period, 90)), "next /clock"))
+    return [f"    {name:<28} {p50:7.0f} {p90:7.0f}" for p50, p90, name in rows]
 
 
 def main(argv=None) -> int:
