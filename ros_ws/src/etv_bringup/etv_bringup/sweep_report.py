@@ -36,6 +36,8 @@ PLOTTED = (
 )
 WORST = 3
 """Worst cases listed per strategy."""
+DRIVERS = 3
+"""Parameters listed per case and strategy in "What drives the score"."""
 
 
 def write_table(records: list[dict], path: Path) -> None:
@@ -78,6 +80,24 @@ def _rank(record: dict, targets: dict) -> tuple:
         -score(record, targets, finite=True),
         record["case_id"],
     )
+
+
+def drivers(records: list[dict], names: list[str], targets: dict) -> list[tuple[str, float]]:
+    """The varied parameters ``names`` by the strength of their Spearman rank correlation
+    with the records' score (``targets``: the case's), strongest first; a parameter that
+    does not vary over the records is left out. An error or an unsettled edge (score
+    inf) ranks above every finite score."""
+    from scipy.stats import spearmanr
+
+    ran = [r for r in records if not r["error"]]
+    scores = np.array([min(score(r, targets), 1e300) for r in ran])
+    out = []
+    for name in names:
+        x = np.array([r[f"p.{name}"] for r in ran], dtype=float)
+        if len(ran) < 3 or np.ptp(x) == 0 or np.ptp(scores) == 0:
+            continue
+        out.append((name, float(spearmanr(x, scores).statistic)))
+    return sorted(out, key=lambda kv: -abs(kv[1]))
 
 
 def misses(record: dict, targets: dict) -> list[str]:
@@ -233,6 +253,23 @@ def summary(spec: Spec, records: list[dict], out: Path, total: int, wall: float 
             hits = sum(bool(r[name]) == (name == "stable") for r in rs)
             counts.append(f"{s}: {hits}/{len(rs)} {'stable' if name == 'stable' else 'no fault'}")
     lines += ["", "Stability and faults: " + "; ".join(counts) + ".", ""]
+    names = [v.name for v in spec.vary if v.kind != "same_as"]  # a copy ranks the same
+    if names:
+        lines += [
+            "## What drives the score (Spearman rank correlation with each varied parameter)",
+            "",
+            f"The {DRIVERS} strongest per case and strategy (+: a larger value, a worse score).",
+            "",
+            "| case | strategy | " + " | ".join(f"#{k + 1}" for k in range(DRIVERS)) + " |",
+            "| --- | --- | " + " | ".join("---" for _ in range(DRIVERS)) + " |",
+        ]
+        for case in spec.cases:
+            for s in spec.strategies:
+                rs = [r for r in records if r["case"] == case and r["strategy"] == s]
+                top = drivers(rs, names, targets[case])[:DRIVERS]
+                cells = [f"{n} {rho:+.2f}" for n, rho in top] + ["-"] * (DRIVERS - len(top))
+                lines.append(f"| {case} | {s} | " + " | ".join(cells) + " |")
+        lines.append("")
     scored = sorted(records, key=lambda r: _rank(r, targets[r["case"]]))
     worst = [r for s in spec.strategies for r in [q for q in scored if q["strategy"] == s][:WORST]]
     lines += [
