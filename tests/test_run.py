@@ -200,6 +200,11 @@ def test_many_processes(tmp_path, mode):
         assert angle[-1] == pytest.approx(np.pi / 2, abs=0.05)
         clock = bag.topics[contract.CLOCK_TOPIC].log_time
         np.testing.assert_array_equal(clock, np.arange(1000, dtype=np.int64) * 1_000_000)
+        # the clock master runs ticks ahead here (MANY_AHEAD): the nodes wait for their
+        # inputs all the same, so the signals are the pure cores' bit for bit
+        cores = simulate(PAPER.with_overrides(duration=1.0), load_gains(out / "gains.yaml"))
+        for topic in contract.DATA_TOPICS:
+            np.testing.assert_array_equal(bag.topics[topic].values, cores[topic], err_msg=topic)
     else:
         assert contract.CLOCK_TOPIC not in bag.topics  # realtime: no simulated time
         _assert_realtime_promise(bag)  # each process starts its own clock

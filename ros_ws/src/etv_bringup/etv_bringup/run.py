@@ -52,6 +52,10 @@ _OUTPUT = {
     "controller": "/etv/voltage",
 }
 START_TIMEOUT = 30.0  # [s] for discovery of every node
+MANY_AHEAD = 2
+"""Ticks the clock master of ``--processes many`` keeps published beyond the last answered
+(:class:`etv_ros.clock_master.ClockMaster`): the plant's next tick waits for the command
+only, not for the command's trip through the master's process too."""
 STALL_TIMEOUT = 10.0  # [s] a lockstep tick that takes longer aborts the run
 SPIN_SLICE = 0.25  # [s] the lockstep drive loop checks progress and the processes this often
 PAUSE_SPIN = 0.001  # [s] the executor's turn at each pause of an inline lockstep (1 % of a slice)
@@ -766,6 +770,7 @@ def run_processes(
                 1.0 / scenario.rate_hz,
                 context=ctx,
                 answer_topic=_answer_topic(scenario),
+                ahead=MANY_AHEAD,
             )
             executor.add_node(master)
             go = start_gate.StartSignal(master)

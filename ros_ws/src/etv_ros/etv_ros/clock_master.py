@@ -3,7 +3,11 @@
 Tick ``k + 1`` is published only when the controller's command of tick ``k``
 has arrived: the controller fires last in a tick (it needs the observer's
 estimate, which needs the plant's angle, and the reference), so its command
-means every node has answered tick ``k``.
+means every node has answered tick ``k``. With ``ahead = n`` the master keeps ``n``
+ticks published beyond the last answered: every node still fires a tick only once that
+tick's inputs are in (:class:`etv_ros.loop.TickLoop`), so the signals are the same, and
+the plant, in a process of its own, finds tick ``k + 1`` already there when the command
+of tick ``k`` arrives (the master's hop off the cycle; ``etv-run --processes many``).
 
 With every node in its process on a :class:`etv_ros.local_bus.LocalBus`, a tick's
 messages and the next ``/clock`` run inline, one after the other: the master then
@@ -51,9 +55,13 @@ class ClockMaster(Node):
         context=None,
         answer_topic: str = contract.VOLTAGE,
         name: str = "etv_clock",
+        ahead: int = 1,
     ):
         super().__init__(name, context=context)
+        if ahead < 1:
+            raise ValueError(f"ahead must be >= 1, got {ahead!r}")
         self.ticks = int(ticks)
+        self.ahead = int(ahead)
         self.period = float(period)
         self.published = 0  # ticks published so far
         self.answered = 0  # ticks answered so far
@@ -90,7 +98,7 @@ class ClockMaster(Node):
         """Publish tick 0."""
         self.started_wall = time.monotonic()
         self._slice_end = self.started_wall + SLICE
-        self._publish_next()
+        self._fill()
 
     def resume(self) -> None:
         """Go on after a pause: publish the next tick."""
@@ -98,14 +106,14 @@ class ClockMaster(Node):
             return
         self.paused, self.yielded = False, Future()
         self._slice_end = time.monotonic() + SLICE
-        self._publish_next()
+        self._fill()
 
-    def _publish_next(self) -> None:
-        if self.published >= self.ticks:
-            return
-        tick = self.published
-        self.published += 1  # first: on a LocalBus the tick may be answered inside publish()
-        self._pub.publish(clock_cdr(round(tick * self.period * 1e9)))
+    def _fill(self) -> None:
+        """Publish the next ticks while fewer than ``ahead`` are unanswered."""
+        while self.published < self.ticks and self.published - self.answered < self.ahead:
+            tick = self.published
+            self.published += 1  # first: on a LocalBus the tick may be answered in publish()
+            self._pub.publish(clock_cdr(round(tick * self.period * 1e9)))
 
     def _on_answer(self, _data: bytes) -> None:
         self.answered += 1
@@ -113,9 +121,9 @@ class ClockMaster(Node):
             if not self.finished.done():
                 self.finished.set_result(self.answered)
                 self.yielded.set_result(True)
-        elif self.answered == self.published:
+        elif not self.paused:
             if time.monotonic() < self._slice_end:
-                self._publish_next()
+                self._fill()
             else:
                 self.paused = True
                 self.yielded.set_result(True)

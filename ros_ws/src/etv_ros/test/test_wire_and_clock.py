@@ -118,3 +118,46 @@ def test_a_context_and_its_undestroyed_members_are_garbage_together():
     del ctx
     gc.collect()
     assert gone() is None
+
+
+def test_the_clock_master_keeps_ahead_ticks_unanswered(context):
+    from etv_ros.clock_master import ClockMaster, clock_ns
+    from etv_ros.wire import publish_float
+
+    master = ClockMaster(5, 0.001, context=context, ahead=3)
+    node = rclpy.create_node("etv_test_answers", context=context)
+    seen: list[int] = []
+    node.create_subscription(
+        Clock, contract.CLOCK_TOPIC, lambda d: seen.append(clock_ns(d)), clock_qos(), raw=True
+    )
+    answer = node.create_publisher(Float64, contract.relative(contract.VOLTAGE), 10)
+    ex = make_executor(context)
+    for n in (master, node):
+        ex.add_node(n)
+
+    def spin_until(done) -> None:
+        deadline = time.monotonic() + 20
+        while not done() and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.05)
+
+    try:
+        spin_until(lambda: answer.get_subscription_count() >= 1)
+        spin_until(lambda: master.clock_subscribers() >= 1)
+        master.start()
+        spin_until(lambda: len(seen) >= 3)
+        assert (master.published, seen) == (3, [0, 1_000_000, 2_000_000])
+        publish_float(answer, 0.0)  # tick 0 answered: tick 3 goes
+        spin_until(lambda: len(seen) >= 4)
+        assert master.published == 4 and master.answered == 1
+        for _ in range(4):
+            publish_float(answer, 0.0)
+        spin_until(lambda: master.finished.done())
+        assert master.published == 5 and master.answered == 5  # never beyond the run's ticks
+        spin_until(lambda: len(seen) >= 5)
+        assert seen == [k * 1_000_000 for k in range(5)]
+    finally:
+        ex.shutdown()
+        for n in (master, node):
+            n.destroy_node()
+    with pytest.raises(ValueError, match="ahead"):
+        ClockMaster(5, 0.001, context=context, ahead=0)
