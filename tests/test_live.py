@@ -112,16 +112,19 @@ def test_foxglove_live_view(tmp_path, mode):
         got = received[topic]
         assert len(got) > 100, (topic, len(got))
         data = bag.topics[topic]
-        if mode == "lockstep":  # live equals the bag, sample by sample, from where it joined
+        if mode == "lockstep":  # each live sample is the bag's of its log time
             assert data.count == 3000  # and the bag lost nothing
-            values = np.array([v for _, v in got])
-            n = values.size  # a contiguous run of the bag: joined late, may end before the stop
-            runs = np.lib.stride_tricks.sliding_window_view(data.values, n)
-            assert (runs == values).all(axis=1).any(), topic
+            # a client too slow for a run at several x real time loses live messages (the
+            # SDK's per-client backlog; etv_bag.live), never recorded ones
+            times = np.array([t for t, _ in got], dtype=np.int64)
+            at = np.searchsorted(data.log_time, times)
+            assert (at < data.count).all(), topic
+            np.testing.assert_array_equal(data.log_time[at], times, topic)
+            np.testing.assert_array_equal(data.values[at], [v for _, v in got], topic)
         else:
             assert {v for _, v in got} <= set(data.values.tolist()), topic
         times = np.array([t for t, _ in got])
-        assert (np.diff(times) >= 0).all()
+        assert (np.diff(times) > 0).all() if mode == "lockstep" else (np.diff(times) >= 0).all()
 
 
 def test_bad_address_is_one_line(tmp_path, capsys):
