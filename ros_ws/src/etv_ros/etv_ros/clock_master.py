@@ -8,6 +8,9 @@ ticks published beyond the last answered: every node still fires a tick only onc
 tick's inputs are in (:class:`etv_ros.loop.TickLoop`), so the signals are the same, and
 the plant, in a process of its own, finds tick ``k + 1`` already there when the command
 of tick ``k`` arrives (the master's hop off the cycle; ``etv-run --processes many``).
+DESIGN.md advances time only once every node has answered the tick; ahead of that,
+``/clock`` runs at most ``ahead - 1`` ticks before the answers, and what that rule is for
+stays: every run is bit for bit the same, at any load (``tests/test_run.py``).
 
 With every node in its process on a :class:`etv_ros.local_bus.LocalBus`, a tick's
 messages and the next ``/clock`` run inline, one after the other: the master then
