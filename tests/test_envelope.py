@@ -6,6 +6,7 @@ from __future__ import annotations
 import pytest
 
 from etv_bringup import envelope
+from etv_core.parameters import load_parameter_set
 from etv_design.synthesis import loop_gains
 
 CASES = envelope.cases()
@@ -100,3 +101,20 @@ def test_a_body_stronger_than_designed_does_not_hunt_around_a_hold(gains, level)
         late[cut] = float(err[sig["t"] > 0.5].max())
     assert late[1.0] > 2e-3  # the limit cycle the guard exists for
     assert late[0.7] < 1e-3
+
+
+def test_a_weak_motors_small_steps_settle_sooner_with_the_observer_near_the_set_point(gains):
+    """``Kt = Kv`` -30 %, 0.795 <-> 0.805 rad (the law's first edges on this body: nothing
+    estimated yet): each edge settles sooner with ``eso_near`` than without."""
+    case = next(c for c in envelope.cases() if c.name == "step 0.01 mid")
+    p = load_parameter_set("dv-e5")
+    weak = {"Kt": 0.7 * p.Kt, "Kv": 0.7 * p.Kv}
+    times = {}
+    for near in (True, False):
+        r = envelope.run_case(
+            case, "ts-pdc", gains, changes=weak, floors=False, tuning={"eso_near": near}
+        )
+        times[near] = [e["settling_time"] for e in r["edges"]]
+    assert None not in times[True]
+    for on, off in zip(times[True], times[False]):
+        assert off is None or on < off

@@ -208,8 +208,10 @@ def test_model_error_is_not_a_sensor_fault(gains):
     for tolerated in (True, False):
         tuning = {} if tolerated else {"residual.model_spread": 0.0, "residual.supply_min": 99.0}
         # the nominal law (the subject is the observer's residual): with the adaptive one,
-        # which learns the limp-home angle, the untolerated monitor does not latch here
-        sc = envelope.scenario(case, changes={"theta0": 0.13}, tuning={"adapt": False})
+        # which learns the limp-home angle, or with the torque observer's push and velocity
+        # near the set point (eso_near), the untolerated monitor does not latch here
+        law = {"adapt": False, "eso_near": False}
+        sc = envelope.scenario(case, changes={"theta0": 0.13}, tuning=law)
         sc = dataclasses.replace(
             sc, sections={**sc.sections, "observer": {**sc.sections["observer"], **tuning}}
         )

@@ -87,6 +87,10 @@ SPECS = {
         0.0,
         3.2,
     ),
+    "eso_near": Spec(
+        "T-S law: within eso_zone, the lesser of the NUIO's and the observer's velocity and "
+        "the push the observer shows the body lacks (torque_deficit)"
+    ),
     "v_supply": Spec("command saturation [V]", 0.1, 100.0),
     "fallback_ticks": Spec("consecutive rejected ticks before the safe 0 V command", 1, 1000000),
     "pid_omega": Spec("strategy pid: triple closed-loop pole [rad/s]", 1.0, 2000.0, read_only=True),

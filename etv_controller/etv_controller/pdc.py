@@ -37,6 +37,12 @@ Strategies:
   estimate's ``b`` (not dead-banded): with the design's, a motor weaker than it takes the
   braking command for more torque than it gives, and the observer read a braking plate
   slow until its third state caught up (a weak motor's approach braked late).
+  Within ``eso_zone`` (``eso_near``) the velocity is the lesser of the NUIO's and the
+  observer's where both have one sign and the observer's lies within the certified box's
+  speed (both read a weak motor's small move fast: the NUIO integrates the torque error at
+  its fixed pole, the observer until its ``d`` has caught up), and towards a reference at
+  rest the law adds to the friction compensation the push the observer shows the body
+  lacks while the plate slides towards it (:mod:`etv_controller.torque_deficit`).
   See ``docs/CONTROL.md`` for the derivation from (12), (20) and (21).
 * ``paper``: the paper's law (20), ``u = -sum h_i (K_i x_hat + y_d)``, kept so
   users can see that it does not make the angle follow ``y_d``.
@@ -55,6 +61,7 @@ from etv_controller.braking import BrakingCurve
 from etv_controller.hunting import HuntingGuard
 from etv_controller.reference_ff import ReferenceDerivatives
 from etv_controller.static_gain import StaticGain
+from etv_controller.torque_deficit import TorqueDeficit
 from etv_controller.torque_observer import TorqueObserver
 from etv_controller.velocity_bias import VelocityBias
 from etv_core.errors import ParameterError
@@ -119,6 +126,7 @@ class ControllerConfig:
     adapt: bool = True  # T-S law: estimate the body's coefficients online and use them
     eso_bandwidth: float = 300.0  # T-S law: torque observer's triple pole [1/s], 0 = off
     eso_zone: float = 0.01  # T-S law: |y_d - x_hat_1| beyond which its velocity is used [rad]
+    eso_near: bool = True  # T-S law: within eso_zone, the observer's lesser velocity and deficit
     pid_omega: float = DEFAULT_OMEGA  # strategy pid: triple closed-loop pole [rad/s] (pid_design)
 
     def __post_init__(self):
@@ -134,7 +142,7 @@ class ControllerConfig:
             raise ParameterError(
                 f"strategy must be one of {', '.join(STRATEGIES)}, got {self.strategy!r}"
             )
-        for name in ("reference_feedforward", "adapt"):
+        for name in ("reference_feedforward", "adapt", "eso_near"):
             if not isinstance(getattr(self, name), bool):
                 raise ParameterError(f"{name} must be true or false, got {getattr(self, name)!r}")
         for name in (
@@ -209,6 +217,7 @@ class PDCController:
         vs = config.v_supply
         self._ref = ReferenceDerivatives(abs(self._b) * vs, abs(self._b * vs / self._av))
         self._braking = BrakingCurve(gains, vs, LOOP_DESIGN["region"][0])
+        self._box_speed = LOOP_DESIGN["region"][1]  # [rad/s] the certified box's speed bound
         self._angles: deque = deque(maxlen=REST_WINDOW + 1)
         self._since_edge = EDGE_HOLDOFF
         self.z = 0.0
@@ -216,6 +225,7 @@ class PDCController:
         self.rejected = 0
         self._gain = StaticGain(config.gain_rate, config.gain_deadband)
         self._hunt = HuntingGuard(config.hunt_cut)
+        self._deficit = TorqueDeficit(config.integral_zone)
         self._hold: tuple[float, bool] | None = None  # (static feed-forward, a hold to learn
         # from) of the last tick
         self._lam = plate.lam
@@ -251,6 +261,7 @@ class PDCController:
         self.u = 0.0
         self._gain.g = 1.0
         self._hunt.edge()
+        self._deficit.edge()
         self._hold = None
         self._ref.reset()
         self._braking.reset()
@@ -344,6 +355,7 @@ class PDCController:
             self._since_edge = 0
             self._braking.edge()
             self._hunt.edge()
+            self._deficit.edge(y_d)
         self._since_edge += 1
         if not self.config.reference_feedforward:
             v, a = 0.0, 0.0
@@ -352,12 +364,20 @@ class PDCController:
         self._hunt.update(
             y_d - x1, v == 0.0, len(window) > REST_WINDOW and max(window) - min(window) <= STUCK
         )
+        near = abs(y_d - x1) <= self.config.eso_zone
+        side = 1.0 if y_d > x1 else -1.0
         if self._eso is not None:
             if self._theta is not None:  # the torque per volt the body has shown so far
                 self._eso.b = self._theta[4]
             self._eso.update(dt, x1, self.u, self._preload(x1))
-            if abs(y_d - x1) > self.config.eso_zone:  # far from the set point: unbiased velocity
-                x2 = self._eso.x[1]
+            w = self._eso.x[1]
+            if not near:  # far from the set point: unbiased velocity
+                x2 = w
+            elif self.config.eso_near:  # the lesser velocity, if within the certified box
+                if w * x2 > 0.0 and abs(w) < min(abs(x2), self._box_speed):
+                    x2 = w
+                if v == 0.0:
+                    self._deficit.update(side, w, self._eso.x[2], mu, b)
         if resting and v == 0.0:  # the angle's own rate: the NUIO's drifts at rest off design
             x2 = (self._angles[-1] - self._angles[0]) / (REST_WINDOW * dt)
         self._braking.track(dt, self.u)
@@ -373,7 +393,10 @@ class PDCController:
         )
         band = self.config.friction_band
         if v == 0.0 and band > 0.0:  # at rest the friction offsets cancel: push through stiction
-            u_ff += self._hunt.scale * mu / b * min(max((y_d - x1) / band, -1.0), 1.0)
+            ramp = min(max((y_d - x1) / band, -1.0), 1.0)
+            u_ff += self._hunt.scale * mu / b * ramp
+            if near:  # and what the body has shown it needs beyond the model
+                u_ff += self._deficit.push(side) * ramp
         u = self._gain.applied() * (u_fb + u_ff) + self.z
         rest = resting and self._since_edge > EDGE_HOLDOFF
         if rest or v != 0.0 or abs(y_d - x1) >= self.config.integral_zone:  # not on approach
