@@ -225,7 +225,7 @@ class PDCController:
         self.rejected = 0
         self._gain = StaticGain(config.gain_rate, config.gain_deadband)
         self._hunt = HuntingGuard(config.hunt_cut)
-        self._deficit = TorqueDeficit(config.integral_zone)
+        self._deficit = TorqueDeficit()
         self._hold: tuple[float, bool] | None = None  # (static feed-forward, a hold to learn
         # from) of the last tick
         self._lam = plate.lam
@@ -355,7 +355,7 @@ class PDCController:
             self._since_edge = 0
             self._braking.edge()
             self._hunt.edge()
-            self._deficit.edge(y_d)
+            self._deficit.edge()
         self._since_edge += 1
         if not self.config.reference_feedforward:
             v, a = 0.0, 0.0

@@ -15,12 +15,12 @@ evidence; a stuck plate's ``d`` follows the push, and using it there wound the p
 the observer's bandwidth), only where it opposes the motion (a body needing less is the
 hunting guard's, :mod:`etv_controller.hunting`), beyond ``DEADBAND``, and only within the
 small-move zone (the motor's share of ``d`` scales with the command: a weak motor at the
-supply after a knock reads 4 V short, which it is not at the hold). It is kept per side
-of the set point (a weak motor lacks volts pushing against the spring and has them to
-spare letting it pull) and across small steps: a new set point within ``zone`` of the
-last (the law's integral zone, 0.05 rad: the spring's torque changes by 0.05 x 41 rad/s^2
-over it) keeps what the last moves showed there (a small step's return starts with what
-its way out showed); a farther set point clears it.
+supply after a knock reads 4 V short, which it is not at the hold). It is kept for the
+side of the set point it was learned on (a weak motor lacks volts pushing against the
+spring and has them to spare letting it pull); every new set point clears it (carried to
+set points within 0.05 rad it did not fix the return edges it was meant for, and where
+the limp-home detent lies between two set points it pushed the wrong way,
+``docs/CONTROL.md``).
 """
 
 from __future__ import annotations
@@ -35,25 +35,22 @@ DEADBAND = 0.1
 class TorqueDeficit:
     """``update`` each tick within the zone; ``push(side)`` [V, >= 0] towards ``side``."""
 
-    def __init__(self, zone: float):
-        self.zone = float(zone)
-        self.volts = {1.0: 0.0, -1.0: 0.0}
-        self.place: float | None = None
+    def __init__(self):
+        self.volts = 0.0
+        self.side = 0.0
 
-    def edge(self, set_point: float | None = None) -> None:
-        """A new set point: what the moves showed is kept if it lies within ``zone`` of the
-        last one (the same body around the same place), else cleared."""
-        if set_point is None or self.place is None or abs(set_point - self.place) > self.zone:
-            self.volts = {1.0: 0.0, -1.0: 0.0}
-        self.place = set_point
+    def edge(self) -> None:
+        """A new set point: what the last move showed belonged to its place and side."""
+        self.volts = self.side = 0.0
 
     def update(self, side: float, omega: float, d: float, mu: float, b: float) -> None:
         """``side`` +-1 of the set point from the plate, the observer's velocity ``omega``
         [rad/s] and torque error ``d`` [rad/s^2], the model's friction ``mu`` [rad/s^2] and
         torque per volt ``b``."""
         if omega * side > SLIDING:
-            self.volts[side] = max(0.0, -(d * side + mu) / b - DEADBAND)
+            self.volts = max(0.0, -(d * side + mu) / b - DEADBAND)
+            self.side = side
 
     def push(self, side: float) -> float:
-        """The deficit learned on ``side``."""
-        return self.volts[side]
+        """The deficit learned on ``side`` (0 on the other)."""
+        return self.volts if side == self.side else 0.0

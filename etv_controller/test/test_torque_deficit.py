@@ -19,7 +19,7 @@ def gains():
 
 
 def test_the_designs_friction_along_the_motion_is_no_deficit():
-    t = TorqueDeficit(0.05)
+    t = TorqueDeficit()
     t.update(1.0, 0.5, -MU, MU, B)
     assert t.push(1.0) == 0.0
     t.update(-1.0, -0.5, MU, MU, B)  # sliding down: the friction pushes up
@@ -27,19 +27,16 @@ def test_the_designs_friction_along_the_motion_is_no_deficit():
 
 
 def test_a_torque_the_model_lacks_is_pushed_on_the_side_it_was_seen():
-    t = TorqueDeficit(0.05)
-    t.edge(0.8)
+    t = TorqueDeficit()
     t.update(1.0, 0.5, -MU - 0.8 * B, MU, B)  # the body resists 0.8 V more than the model
     assert t.push(1.0) == pytest.approx(0.8 - DEADBAND)
     assert t.push(-1.0) == 0.0
-    t.edge(0.79)  # a small step back: the same place
-    assert t.push(1.0) == pytest.approx(0.8 - DEADBAND)
-    t.edge(0.7)  # elsewhere
+    t.edge()
     assert t.push(1.0) == 0.0
 
 
 def test_a_stuck_plate_or_a_body_needing_less_says_nothing():
-    t = TorqueDeficit(0.05)
+    t = TorqueDeficit()
     t.update(1.0, 0.5, -MU - 0.8 * B, MU, B)
     held = t.push(1.0)
     t.update(1.0, 0.5 * SLIDING, -MU - 5.0 * B, MU, B)  # not sliding: friction holds
