@@ -17,11 +17,15 @@ then reads the bag and prints:
 * end-to-end latency from a measurement to the command computed from it: for each
   ``/etv/voltage`` message, the estimate the controller used is the latest one that had
   arrived when the command was published, and the angle the observer used the latest one
-  that had arrived when that estimate was published; arrival = publish time + the
-  topic's median transport delay (recorder receipt minus publish time; 0 for a topic the
-  recorder takes from its publisher in the same process, ``Recorder.tap``, where the
-  delivery to a subscriber is queued at the publish). p50/p99/max over the run after its
-  first second;
+  that had arrived when that estimate was published; arrival = publish time, plus, where
+  the reader is in another process than the publisher (``--processes two``: the angle;
+  ``many``: both), the DDS transport delay the recorder measured (``transport_delay_us``
+  in the bag: the middleware's receipt minus the source timestamp; for a topic the
+  recorder takes from its publisher in its own process, ``Recorder.tap``, the median of
+  the topics it took from DDS). A reader in the publisher's process gets the message at
+  the publish (:mod:`etv_ros.local_bus`). (Until 24 December the arrival was the recorder's
+  receipt, poll wait included, for every reader: 3.3-3.7 ms in ``two``, a poll period
+  more than the loop's.) p50/p99/max over the run after its first second;
 * safety: the largest fault, fallback and watchdog counters any node reported (a run of
   the fault-free paper scenario must raise none, with ``--hog`` too: a late tick is not a
   sensor fault) and how the loop degraded (ticks on a stale estimate or command);
@@ -91,17 +95,24 @@ def safety_counts(bag) -> dict[str, int]:
     return out
 
 
-def chain_latency(bag, skip_s: float = 1.0) -> np.ndarray:
+PROCESS_OF = {"one": (0, 0, 0), "two": (0, 1, 1), "many": (0, 1, 2)}
+"""The process of the plant, the observer and the controller in each layout."""
+
+
+def chain_latency(bag, processes: str, skip_s: float = 1.0) -> np.ndarray:
     """Measurement-to-command latency [us] per command (see the module docstring)."""
     from etv_core import contract
 
     y, x, u = (bag.topics[t] for t in (contract.ANGLE, contract.ESTIMATE_ANGLE, contract.VOLTAGE))
+    measured = json.loads(bag.custom_data.get("transport_delay_us", "{}"))
+    dds = float(np.median(list(measured.values()))) if measured else 0.0
+    plant, observer, controller = PROCESS_OF[processes]
 
-    def arrival(d):
-        delay = np.median(d.log_time - d.publish_time)
-        return d.publish_time + int(delay)
+    def arrival(d, topic: str, crosses: bool):
+        return d.publish_time + (int(measured.get(topic, dds) * 1e3) if crosses else 0)
 
-    y_arr, x_arr = arrival(y), arrival(x)
+    y_arr = arrival(y, contract.ANGLE, plant != observer)
+    x_arr = arrival(x, contract.ESTIMATE_ANGLE, observer != controller)
     y_order, x_order = np.argsort(y_arr), np.argsort(x_arr)
     y_arr, y_pub = y_arr[y_order], y.publish_time[y_order]
     x_arr, x_pub = x_arr[x_order], x.publish_time[x_order]
@@ -226,7 +237,7 @@ def main(argv=None) -> int:
                 f"{p99:8.0f}{float(t['jitter_max_us']):9.0f}"
                 f"{float(t['step_p50_us']):10.0f}{float(t['step_p99_us']):8.0f}"
             )
-        lat = chain_latency(bag)
+        lat = chain_latency(bag, args.processes)
         if lat.size:
             print(
                 f"  end-to-end latency, measurement -> command: p50 {np.median(lat) / 1e3:.2f} ms,"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -9,6 +10,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 import rclpy
 from conftest import spin_until
@@ -25,6 +27,7 @@ from etv_core import contract
 from etv_ros.entry import make_executor
 from etv_ros.env import prepare_ros_env
 from etv_ros.qos import clock_qos, topic_qos
+from etv_ros.timing import BIN_US
 
 N = 300
 TOTAL = N * len(contract.TOPIC_TYPES)
@@ -112,6 +115,10 @@ def test_recorded_equals_published(ros_context, tmp_path, executor_kind):
     assert bag.custom_data["log_time_clock"] == "system"
     angle = bag.topics[contract.ANGLE]
     assert (angle.log_time >= angle.publish_time).all()  # both system clock: receipt after send
+    delays = json.loads(bag.custom_data["transport_delay_us"])  # every topic came through DDS
+    assert sorted(delays) == sorted(contract.TOPIC_TYPES)
+    log_delay = float(np.median(angle.log_time - angle.publish_time)) / 1e3
+    assert 0 < delays[contract.ANGLE] <= log_delay + BIN_US  # the middleware's receipt: no later
 
 
 def test_tapped_publishers_are_recorded_without_a_reader(ros_context, tmp_path):
@@ -146,8 +153,10 @@ def test_tapped_publishers_are_recorded_without_a_reader(ros_context, tmp_path):
     for i, topic in enumerate(floats):
         assert values[topic] == [k + i / 100.0 for k in range(N)], topic
     assert values[contract.DIAGNOSTICS] == list(range(N))
-    angle = read_bag(recorder.bag_dir).topics[contract.ANGLE]
+    bag = read_bag(recorder.bag_dir)
+    angle = bag.topics[contract.ANGLE]
     assert (angle.log_time <= angle.publish_time).all()  # both taken at the publish, in order
+    assert list(json.loads(bag.custom_data["transport_delay_us"])) == [contract.DIAGNOSTICS]
 
 
 def test_log_time_is_sim_time(ros_context, tmp_path):

@@ -16,7 +16,10 @@ contract QoS. Per message:
 The bag's ``custom_data`` names both clocks (``log_time_clock``: ``ros_time_sim``
 or ``system``; ``publish_time_clock``: ``system``) and, at close, the messages
 missing from each data topic's publisher sequence numbers (``lost_messages``,
-JSON). Two ways to run it:
+JSON) and, per topic taken from DDS, the median transport delay (``transport_delay_us``,
+JSON: the middleware's receipt minus the publisher's source timestamp, both system clock,
+of the newest message of each take: what a reader in this process waited, without the
+wait for the poll that ``log_time`` adds). Two ways to run it:
 
 * in an executor (the default): a subscription's callback drains every message
   waiting on it and writes them as one batch;
@@ -64,6 +67,7 @@ from etv_core import contract
 from etv_ros.clock_master import clock_ns
 from etv_ros.message_info import with_info
 from etv_ros.qos import clock_qos, topic_qos
+from etv_ros.timing import Histogram
 
 
 def _message_class(type_name: str):
@@ -179,6 +183,7 @@ class Recorder(Node):
             contract.CLOCK_TOPIC
         }
         self._last_seq: dict[str, int] = {}
+        self._transport: dict[str, Histogram] = {}  # topic -> DDS transport delays [us]
         self._subs = {}
         self._tapped: dict[str, deque] = {}  # topic -> (log_time, publish_time, data) to write
         self._thread: threading.Thread | None = None
@@ -268,6 +273,11 @@ class Recorder(Node):
             entries = [(now, info["source_timestamp"], d) for d, info in taken]
         if not self._write(topic, entries):
             return
+        newest = taken[-1][1]
+        received = newest.get("received_timestamp", 0)
+        if received:  # 0: the middleware does not say
+            delay = self._transport.get(topic) or self._transport.setdefault(topic, Histogram())
+            delay.add(max(0, received - newest["source_timestamp"]) / 1000.0)
         if topic in self._single_publisher:  # one publisher: its sequence numbers count up by 1
             first = taken[0][1].get("publication_sequence_number")
             last = taken[-1][1].get("publication_sequence_number")
@@ -501,6 +511,9 @@ class Recorder(Node):
             self._flush_timer.cancel()
         self._writer.custom_data["lost_messages"] = json.dumps(
             {t: self.lost[t] for t in self.topics if t in self._single_publisher}
+        )
+        self._writer.custom_data["transport_delay_us"] = json.dumps(
+            {t: h.percentile(50) for t, h in self._transport.items()}
         )
         self._writer.close()
         if self._live is not None:

@@ -37,6 +37,18 @@ publishers to the process's own subscribers directly:
   the period's ticks run first, then the sends (the others first, the deferred last). A
   send to another process costs 60-220 us of wall time here (waking its reader); held, it
   no longer delays the ticks after it in the period.
+
+The same profile sets the writers' heartbeat period (:data:`HEARTBEAT_PERIOD`; Fast DDS's
+default is 3 s). A reliable writer drops a sample from its history once every reader has
+acknowledged it, and readers acknowledge on a heartbeat. Left to Fast DDS, the
+acknowledgements of a 1 kHz writer came about once a second, each for about a thousand
+samples, and the process's DDS receive thread removed them in one pass that searches the
+history for each (``History::find_change_nts``, ``WriterHistory::matches_change`` in
+``perf``): 3-7 ms of CPU once a second in each process, while the other process's sends
+to it waited (its main thread asleep, a core idle, until the pass ended). Measured on 24
+December (``perf sched``, per-tick timestamps): the nodes of ``etv-run --processes two``
+missed their deadlines mostly in those milliseconds, in both processes, at 4 x the bare
+timer's rate on an idle machine; with the 0.1 s heartbeat the passes are gone.
 """
 
 from __future__ import annotations
@@ -51,7 +63,10 @@ from collections.abc import Callable, Iterator
 from etv_ros.authority import SEQUENCE
 
 PROFILES_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"
-PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
+HEARTBEAT_PERIOD = 0.1
+"""[s] between a reliable writer's heartbeats: at 1 kHz, about 100 samples to acknowledge at
+a time (their removal takes tens of microseconds) for 10 heartbeats a second per writer."""
+PROFILE = f"""<?xml version="1.0" encoding="UTF-8" ?>
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
     <participant profile_name="etv_ignore_local_endpoints" is_default_profile="true">
@@ -66,6 +81,14 @@ PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
         </propertiesPolicy>
       </rtps>
     </participant>
+    <data_writer profile_name="etv_writer" is_default_profile="true">
+      <times>
+        <heartbeatPeriod>
+          <sec>0</sec>
+          <nanosec>{round(HEARTBEAT_PERIOD * 1e9)}</nanosec>
+        </heartbeatPeriod>
+      </times>
+    </data_writer>
   </profiles>
 </dds>
 """
@@ -79,8 +102,9 @@ Deliver = Callable[[bytes, dict], None]
 @contextlib.contextmanager
 def ignoring_local_endpoints() -> Iterator[None]:
     """Participants created inside (the first of the process: Fast DDS loads its profiles
-    once) ignore their own endpoints. A profiles file the user set wins; the variable is
-    not left to child processes."""
+    once) ignore their own endpoints, and the process's writers heartbeat every
+    :data:`HEARTBEAT_PERIOD`. A profiles file the user set wins; the variable is not left
+    to child processes."""
     if PROFILES_ENV in os.environ:
         yield
         return

@@ -29,7 +29,9 @@ BIN_US = 10
 BINS = 2000  # 0 .. 20 ms; later samples go into the last bin (max stays exact)
 
 
-class _Histogram:
+class Histogram:
+    """Microsecond samples in :data:`BIN_US` bins (constant memory; the maximum is exact)."""
+
     def __init__(self):
         self.bins = [0] * (BINS + 1)
         self.count = 0
@@ -75,8 +77,8 @@ class TickTiming:
         self.ticks = 0
         self.late_ticks = 0
         self.skipped_releases = 0
-        self.jitter = _Histogram()  # lateness [us]
-        self.cost = _Histogram()
+        self.jitter = Histogram()  # lateness [us]
+        self.cost = Histogram()
         self._due: int | None = None  # the release the next callback serves
         self._start = 0
         self._release: int | None = None
