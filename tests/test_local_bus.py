@@ -14,7 +14,8 @@ import sys
 
 from conftest import next_domain_id
 
-from etv_ros.local_bus import LOOK_EVERY
+from etv_core import contract
+from etv_ros.local_bus import HEARTBEAT_PERIOD, LOOK_EVERY, PROFILE
 
 SCRIPT = r"""
 import json, sys, time
@@ -197,3 +198,21 @@ def test_local_bus_delivers_in_process_and_keeps_dds_and_the_authority(tmp_path)
     # another process on a topic published here (another run): dropped before the tick loop
     # and the authority, counted for the domain guard
     assert out["foreign"] == [4, 0, 3, 7.0]
+
+
+def test_the_profile_sets_the_heartbeat_and_ignores_local_endpoints():
+    """The bus's profiles file: the participants ignore their own endpoints, and the
+    writers heartbeat often enough that a loop-rate writer has a small part of its history
+    to drop per acknowledgement (a pass over a thousand samples stalled a process for
+    milliseconds once a second)."""
+    import xml.etree.ElementTree as ET
+
+    ns = {"f": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
+    root = ET.fromstring(PROFILE)
+    names = [e.text for e in root.iterfind(".//f:participant//f:property/f:name", ns)]
+    assert names == ["fastdds.ignore_local_endpoints"]
+    period = root.find(".//f:data_writer/f:times/f:heartbeatPeriod", ns)
+    assert period is not None
+    sec, nsec = (int(period.findtext(f"f:{k}", "", ns)) for k in ("sec", "nanosec"))
+    assert sec + nsec * 1e-9 == HEARTBEAT_PERIOD
+    assert HEARTBEAT_PERIOD * contract.LOOP_RATE_HZ <= contract.QOS.depth / 10
