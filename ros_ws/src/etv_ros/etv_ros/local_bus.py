@@ -46,9 +46,10 @@ samples, and the process's DDS receive thread removed them in one pass that sear
 history for each (``History::find_change_nts``, ``WriterHistory::matches_change`` in
 ``perf``): 3-7 ms of CPU once a second in each process, while the other process's sends
 to it waited (its main thread asleep, a core idle, until the pass ended). Measured on 24
-December (``perf sched``, per-tick timestamps): the nodes of ``etv-run --processes two``
-missed their deadlines mostly in those milliseconds, in both processes, at 4 x the bare
-timer's rate on an idle machine; with the 0.1 s heartbeat the passes are gone.
+December (``perf record`` of the scheduler's switches, per-tick timestamps): the nodes of
+``etv-run --processes two`` missed their deadlines mostly in those milliseconds, in both
+processes, at 4-7 x the bare timer's rate near idle; with the 0.1 s heartbeat the passes
+are gone.
 """
 
 from __future__ import annotations
@@ -65,7 +66,8 @@ from etv_ros.authority import SEQUENCE
 PROFILES_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"
 HEARTBEAT_PERIOD = 0.1
 """[s] between a reliable writer's heartbeats: at 1 kHz, about 100 samples to acknowledge at
-a time (their removal takes tens of microseconds) for 10 heartbeats a second per writer."""
+a time (with a search per sample, a hundredth of the work for a thousand) for 10
+heartbeats a second per writer."""
 PROFILE = f"""<?xml version="1.0" encoding="UTF-8" ?>
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
