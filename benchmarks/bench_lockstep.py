@@ -18,7 +18,9 @@ would give): on a shared machine the wall-clock figure also counts the time othe
 
 For ``many`` it also prints where the first repeat's tick goes: the median time each topic
 was sent after its tick's ``/clock`` (the publishers' source timestamps in the bag; every
-topic there crosses DDS, so the stamps are the senders' wall clock).
+topic there crosses DDS, so the stamps are the senders' wall clock). The clock master of
+``many`` runs ticks ahead (``etv_bringup.run.MANY_AHEAD``): a tick's ``/clock`` leaves
+about a tick before the command the plant waits for, which the offsets include.
 
 Run: .venv/bin/python benchmarks/bench_lockstep.py [--duration 10] [--repeats 3]
      [--processes one|two|many|all] [--ring-rounds 5000]
