@@ -420,6 +420,10 @@ def run_in_process(
                 executor, master, show, alive, guard=guard, explain=lambda: _intruders(nodes)
             )
         else:
+            # before the first spin: ungated, the nodes' timers fire from then on, and a
+            # collection over the start-up heap (24 ms idle, up to 120 ms at load) would
+            # stall every one of them
+            settle_heap()
             if bus is None:
                 _wait_matched(executor, nodes, deadline)
             if far:
@@ -427,7 +431,6 @@ def run_in_process(
                 _wait_reported(executor, go, len(params), deadline, far)
             guard = _DomainGuard(recorder, scenario, domain_id, recorder)
             guard.settle(executor)
-            settle_heap()
             t0, cpu0 = time.monotonic(), time.process_time()
             if go is not None:  # every node's tick 0 at once, START_LEAD from now
                 go.go(START_LEAD)
