@@ -319,6 +319,12 @@ def run_in_process(
         classes = _node_classes()
         params = node_parameters(scenario, gains)
         gated = any(n in remote for n in params)
+        dispatch = None  # realtime, this process alone: its shared timer starts with the run
+        if bus is not None and not lockstep and not gated:
+            from etv_ros.timer_dispatch import TimerDispatch
+
+            dispatch = TimerDispatch.of(ctx, 1.0 / scenario.rate_hz)
+            dispatch.hold_start()
         far_reads: Counter = Counter()  # topic -> readers in the far process
         far_waits: list[str] = []  # what this process's nodes and clock master read from there
         if gated:
@@ -420,9 +426,9 @@ def run_in_process(
                 executor, master, show, alive, guard=guard, explain=lambda: _intruders(nodes)
             )
         else:
-            # before the first spin: ungated, the nodes' timers fire from then on, and a
-            # collection over the start-up heap (24 ms idle, up to 120 ms at load) would
-            # stall every one of them
+            # before the first spin: ungated without a bus the nodes' timers fire from then
+            # on, and a collection over the start-up heap (24 ms idle, up to 120 ms at load)
+            # would stall every one of them
             settle_heap()
             if bus is None:
                 _wait_matched(executor, nodes, deadline)
@@ -432,6 +438,8 @@ def run_in_process(
             guard = _DomainGuard(recorder, scenario, domain_id, recorder)
             guard.settle(executor)
             t0, cpu0 = time.monotonic(), time.process_time()
+            if dispatch is not None:  # tick 0 a period from now: the run's ticks, no more
+                dispatch.start()
             if go is not None:  # every node's tick 0 at once, START_LEAD from now
                 go.go(START_LEAD)
                 t0 += START_LEAD

@@ -22,6 +22,10 @@ Work that no tick waits for (a node's ``/diagnostics`` report:
 and runs after the period's ticks, one job a period, so the nodes' reports (due in the same
 tick) do not all land in one period.
 
+With :meth:`TimerDispatch.hold_start` the timer is made stopped until
+:meth:`TimerDispatch.start` (``etv-run`` in one process: every node's tick 0 one period
+after the run's start-up, not during it).
+
 Only for nodes on a bus (built, spun and destroyed together by ``etv-run`` or
 :mod:`etv_bringup.group`); any other node keeps a timer of its own.
 """
@@ -64,6 +68,7 @@ class TimerDispatch:
         self.timer = None
         self._bus = None
         self._deferred: deque[Callable[[], None]] = deque()
+        self._held = False
 
     def reserve(self) -> int:
         """A member's place in the period (the order of the calls)."""
@@ -82,8 +87,22 @@ class TimerDispatch:
             self._bus = LocalBus.of(node.context)
 
             steady = Clock(clock_type=ClockType.STEADY_TIME)  # no jumps of the system clock
-            self.timer = node.create_timer(self.period, self._on_timer, clock=steady)
+            timer = self.timer = node.create_timer(self.period, self._on_timer, clock=steady)
+            if self._held:
+                timer.cancel()
         return self.timer
+
+    def hold_start(self) -> None:
+        """Keep the timer stopped (from its creation) until :meth:`start`."""
+        self._held = True
+        if self.timer is not None:
+            self.timer.cancel()
+
+    def start(self) -> None:
+        """Start a held timer: its first period ends one period from now."""
+        self._held = False
+        if self.timer is not None:
+            self.timer.reset()
 
     def defer(self, job: Callable[[], None]) -> None:
         """Run ``job()`` after the ticks of a coming period (one job a period, in order)."""

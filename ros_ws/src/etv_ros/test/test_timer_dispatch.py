@@ -28,7 +28,10 @@ def _node(log):
 
     def create_timer(period, callback, clock=None):
         timers.append(callback)
-        return SimpleNamespace(period=period, callback=callback)
+        timer = SimpleNamespace(period=period, callback=callback, log=[])
+        timer.cancel = lambda: timer.log.append("cancel")
+        timer.reset = lambda: timer.log.append("reset")
+        return timer
 
     return SimpleNamespace(context=context, create_timer=create_timer, timers=timers)
 
@@ -64,3 +67,14 @@ def test_a_member_not_started_yet_is_skipped():
     dispatch.join(node, first, lambda: log.append("first"))
     node.timers[0]()
     assert log == ["hold", "second", "release", "hold", "first", "second", "release"]
+
+
+def test_a_held_timer_is_made_stopped_and_runs_from_start():
+    log: list = []
+    node = _node(log)
+    dispatch = TimerDispatch.of(node.context, 0.001)
+    dispatch.hold_start()  # before any member: the timer does not exist yet
+    timer = dispatch.join(node, dispatch.reserve(), lambda: log.append("tick"))
+    assert timer.log == ["cancel"]  # made, then stopped before any executor could fire it
+    dispatch.start()
+    assert timer.log == ["cancel", "reset"] and log == []  # first period ends a period on
