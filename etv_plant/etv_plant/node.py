@@ -189,7 +189,7 @@ class PlantNode(Node):
         self.period = 1.0 / rate
         qos = topic_qos()
         # what the observer and the controller wait for first, the truth (the bag's) last:
-        # with the nodes in other processes each send delays the next one by 15-40 us
+        # with the nodes in other processes each send delays the next one by 20-60 us
         waited = (contract.ANGLE, contract.SENSOR_1, contract.SENSOR_2, contract.POWER_STAGE_STATUS)
         self._pubs = [
             self.create_publisher(Float64, contract.relative(t), qos)
@@ -304,8 +304,9 @@ class PlantNode(Node):
             for name, n in self.injector.ticks.items():
                 if n:
                     self.health.counters["injected." + name] = n
-        values = (y, y, y2, CODE_OF[stage], out.theta, out.omega, out.current)
-        for pub, value in zip(self._pubs, values + (out.voltage_applied, out.disturbance)):
+        waited = (y, y, y2, CODE_OF[stage])  # angle, both sensors, power-stage status
+        truth = (out.theta, out.omega, out.current, out.voltage_applied, out.disturbance)
+        for pub, value in zip(self._pubs, waited + truth):
             publish_float(pub, value)
         foreign = sum(a.rejected for a in self.authority.values())
         if foreign:

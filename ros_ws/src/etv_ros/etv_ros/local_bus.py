@@ -55,6 +55,7 @@ are gone.
 from __future__ import annotations
 
 import contextlib
+import functools
 import os
 import tempfile
 import time
@@ -178,8 +179,6 @@ class LocalBus:
         counting in ``foreign``) what arrives while a publisher of this process is attached
         to the topic: another process publishes it too. The signature is kept (rclpy
         reads it to decide whether to pass the message info)."""
-        import functools
-
         owned, foreign = self._owned, self.foreign
 
         @functools.wraps(callback)
