@@ -277,10 +277,12 @@ def test_start_gate_holds_tick_0_until_matched_and_go(ros_context, probe):
         Float64, contract.REFERENCE, lambda _m: arrivals.append(time.time()), topic_qos()
     )
     assert spin_until(executor, lambda: go.reported() == 1)  # matched: it reports
+    assert spin_until(executor, lambda: go.ready(1))  # and has acknowledged the not-yet
+    assert not go.ready(2)
     end = time.monotonic() + 0.2
-    while time.monotonic() < end:  # and still waits for the go
+    while time.monotonic() < end:  # the not-yet (NaN) is no go: it still waits
         executor.spin_once(timeout_sec=0.02)
-    assert not arrivals
+    assert not arrivals and ref_node._loop.gate.t0 is None
     t0 = go.go(0.2)
     assert spin_until(executor, lambda: len(arrivals) >= 10)
     assert arrivals[0] >= t0

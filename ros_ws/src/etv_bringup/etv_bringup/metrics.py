@@ -179,11 +179,22 @@ def integral_errors(t, e) -> tuple[float, float]:
 
 
 def error_stats(x_true, x_hat) -> dict:
-    """RMS and maximum absolute value of ``x_hat - x_true``."""
-    err = np.asarray(x_hat, dtype=float) - np.asarray(x_true, dtype=float)
-    if err.size == 0:
+    """RMS and maximum absolute value of ``x_hat - x_true`` over the samples that have an
+    estimate: a NaN ``x_hat`` is none (the observer before its first measurement, or
+    withholding its estimates), counted in ``without_estimate``; RMS and maximum are None
+    when no sample has one."""
+    x_hat, x_true = np.asarray(x_hat, dtype=float), np.asarray(x_true, dtype=float)
+    if x_hat.size == 0:
         raise MetricsError("no samples to compare")
-    return {"rms": float(np.sqrt(np.mean(err * err))), "max_abs": float(np.max(np.abs(err)))}
+    has = ~np.isnan(x_hat)
+    err = x_hat[has] - x_true[has]
+    if err.size == 0:
+        return {"rms": None, "max_abs": None, "without_estimate": int(x_hat.size)}
+    return {
+        "rms": float(np.sqrt(np.mean(err * err))),
+        "max_abs": float(np.max(np.abs(err))),
+        "without_estimate": int(x_hat.size - err.size),
+    }
 
 
 def detect_step(t, d, window: int = 20, k_sigma: float = 8.0) -> float | None:

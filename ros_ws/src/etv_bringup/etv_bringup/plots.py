@@ -369,13 +369,14 @@ def _fig_observer(t, sig, m, info, out) -> Path:
             )
             continue
         stats = (m["observer"] or {}).get(key, {})
+        rms, peak = (stats.get(k) for k in ("rms", "max_abs"))  # None: no estimate at all
         ax.plot(
             t,
             sig[est] - sig[truth],
             color="C1",
             lw=0.8,
-            label=f"{name}: RMS {stats.get('rms', float('nan')):.2g}, "
-            f"max |.| {stats.get('max_abs', float('nan')):.2g} {unit}",
+            label=f"{name}: RMS {float('nan') if rms is None else rms:.2g}, "
+            f"max |.| {float('nan') if peak is None else peak:.2g} {unit}",
         )
         ax.axhline(0.0, color="k", lw=0.6)
         _legend(ax, loc="upper right")

@@ -540,12 +540,14 @@ def start_readers(reads, here, lockstep: bool, answer: str | None, recorded) -> 
 
 
 def _wait_reported(executor, go, nodes: int, deadline: float, procs) -> None:
-    """Spin until ``nodes`` nodes have reported their publishers matched (``go``)."""
-    while go.reported() < nodes:
+    """Spin until ``nodes`` nodes have reported their publishers matched and are ready for
+    the go (:meth:`etv_ros.start_gate.StartSignal.ready`)."""
+    while not go.ready(nodes):
         _check_alive(procs)
         if time.monotonic() > deadline:
             raise RunError(
                 f"discovery timed out: {go.reported()} of {nodes} nodes have their readers matched"
+                " (and every one must acknowledge the start signal)"
             )
         executor.spin_once(timeout_sec=0.02)
 
@@ -822,7 +824,7 @@ def run_processes(
             wanted = [contract.relative(t) for t in wanted]
             while (
                 not matched.all
-                or go.reported() < n_nodes  # every node's publishers matched to their readers
+                or not go.ready(n_nodes)  # every node's publishers matched, the go's reader too
                 or not all(watcher.count_publishers(t) >= 1 for t in wanted)
             ):
                 _check_alive(procs)

@@ -136,6 +136,18 @@ def test_error_stats_and_hold():
     stats = error_stats(np.zeros_like(t), 0.2 * np.sin(2 * math.pi * 5 * t))
     assert stats["rms"] == pytest.approx(0.2 / math.sqrt(2), rel=1e-6)
     assert stats["max_abs"] == pytest.approx(0.2, rel=1e-6)
+    assert stats["without_estimate"] == 0
+    # NaN estimates (the observer before its first measurement) are no estimate, not an error
+    x_hat = np.array([np.nan, np.nan, 0.1, -0.3])
+    stats = error_stats(np.zeros(4), x_hat)
+    assert stats["rms"] == pytest.approx(math.sqrt((0.01 + 0.09) / 2))
+    assert stats["max_abs"] == pytest.approx(0.3)
+    assert stats["without_estimate"] == 2
+    assert error_stats(np.zeros(2), [np.nan, np.nan]) == {
+        "rms": None,
+        "max_abs": None,
+        "without_estimate": 2,
+    }
     assert hold([0.0, 1.0, 2.0], [10, 11, 12], [-1.0, 0.0, 0.5, 1.0, 5.0]).tolist() == [
         10,
         10,

@@ -15,10 +15,22 @@ another process, the recorder), and under load that is hundreds of ticks. The ga
   publishes ``t0`` a little in the future; a realtime node starts its timer at ``t0``
   (all processes the same instant); a lockstep node needs no ``t0``: ``/clock`` moves only
   once every node reported.
+
+A node's report is its reader matched by the bring-up's writer, which says nothing of the
+reader's side: a reader that has not yet matched the writer drops ``t0``, and Fast DDS
+sends it again only on the writer's next heartbeat. Measured (24 December, ``etv-run --mode
+realtime --processes many``, 38 starts): ``t0`` acknowledged by every node in 5-8 ms in 30
+starts, after 108-297 ms in 8; nodes then started 14-270 ms after the others (in one 20 s
+run the controller, ticking without estimates, fell back). So the bring-up first publishes
+a *not yet* (NaN, ignored by the nodes; transient local, so every reader that matches gets
+it) and says go only once every reader has acknowledged it (:meth:`StartSignal.ready`):
+each reader has then matched the writer, and ``t0`` reaches all of them at once (16 starts
+after: every node's first message within 1.2-5.7 ms of the first node's).
 """
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 
@@ -106,7 +118,7 @@ class StartGate:
             )
 
     def _on_start(self, msg) -> None:
-        if self.t0 is not None:
+        if self.t0 is not None or not math.isfinite(msg.data):  # NaN: the bring-up's not yet
             return
         self.t0 = float(msg.data)
         self._on_go(self.t0)
@@ -125,11 +137,19 @@ class StartSignal:
         self._bus = LocalBus.of(node.context)
         if self._bus is not None:
             self._bus.attach(self._pub)
+        self._pub.publish(Float64(data=math.nan))  # not yet: what every reader must acknowledge
 
     def reported(self) -> int:
         """Nodes whose publishers are matched (each subscribes :data:`START` then)."""
         local = 0 if self._bus is None else self._bus.subscribers(self._pub.topic_name)
         return self._pub.get_subscription_count() + local
+
+    def ready(self, nodes: int) -> bool:
+        """``nodes`` nodes reported and every reader in another process has acknowledged the
+        *not yet*: it has matched this writer, so :meth:`go` reaches it at once."""
+        from rclpy.duration import Duration
+
+        return self.reported() >= nodes and self._pub.wait_for_all_acked(Duration(seconds=0))
 
     def go(self, lead: float) -> float:
         """Publish tick 0 at ``lead`` seconds from now; returns it [s, system clock]."""
