@@ -123,7 +123,16 @@ def test_two_processes(tmp_path, mode):
     median-error bound here failed at load 10, the far process starved to 682 ticks in
     2 s)."""
     scenario = PAPER.with_overrides(duration=0.6 if mode == "lockstep" else 2.0, seed=3)
-    result = run(scenario, mode, "two", tmp_path / mode, domain_id=next_domain_id(), progress=False)
+    result = run(
+        scenario,
+        mode,
+        "two",
+        tmp_path / mode,
+        domain_id=next_domain_id(),
+        progress=False,
+        local_bus=mode == "realtime",  # realtime as the etv-run command runs it: the start
+        # signal then reaches this process's nodes on the bus and the far ones through DDS
+    )
     assert result.processes == "two"
     if mode == "lockstep":
         values = _values(result.bag)

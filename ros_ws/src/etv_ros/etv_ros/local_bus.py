@@ -190,6 +190,18 @@ class LocalBus:
 
         return screened
 
+    def deliver(self, topic: str, data: bytes) -> None:
+        """Hand ``data`` to this process's subscribers of ``topic`` (resolved name), for a
+        publisher that is not attached and always sends through DDS (the start signal:
+        its transient-local sample must be in the writer for the readers that match later,
+        which an attached publisher with no reader yet would not send)."""
+        now = time.time_ns()
+        info = {SEQUENCE: 0, "source_timestamp": now, "received_timestamp": now}
+        for deliver in self._subscribers.get(topic, ()):
+            self._pending.append((deliver, data, info))
+        if not self._draining and self._pending:
+            self._drain()
+
     def attach(self, publisher, defer: bool = False) -> None:
         """Let ``publisher.publish`` also deliver to this process's subscribers; ``defer``:
         its DDS send waits for the end of the chain it is published in."""

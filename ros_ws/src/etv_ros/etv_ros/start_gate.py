@@ -132,12 +132,9 @@ class StartSignal:
 
         from etv_ros.local_bus import LocalBus
 
-        self._msg = Float64
         self._pub = node.create_publisher(Float64, START, start_qos())
-        self._bus = LocalBus.of(node.context)
-        if self._bus is not None:
-            self._bus.attach(self._pub)
-        self._pub.publish(Float64(data=math.nan))  # not yet: what every reader must acknowledge
+        self._bus = LocalBus.of(node.context)  # the gates of this process's nodes
+        self._publish(math.nan)  # not yet: what every reader must acknowledge
 
     def reported(self) -> int:
         """Nodes whose publishers are matched (each subscribes :data:`START` then)."""
@@ -154,5 +151,14 @@ class StartSignal:
     def go(self, lead: float) -> float:
         """Publish tick 0 at ``lead`` seconds from now; returns it [s, system clock]."""
         t0 = time.time() + lead
-        self._pub.publish(self._msg(data=t0))
+        self._publish(t0)
         return t0
+
+    def _publish(self, value: float) -> None:
+        """Through DDS (kept for readers that match later) and to this process's gates."""
+        from etv_ros.wire import float64_cdr
+
+        data = float64_cdr(value)
+        self._pub.publish(data)
+        if self._bus is not None:
+            self._bus.deliver(self._pub.topic_name, data)
