@@ -191,10 +191,11 @@ class PlantNode(Node):
         # what the observer and the controller wait for first, the truth (the bag's) last:
         # with the nodes in other processes each send delays the next one by 20-60 us
         waited = (contract.ANGLE, contract.SENSOR_1, contract.SENSOR_2, contract.POWER_STAGE_STATUS)
-        self._pubs = [
-            self.create_publisher(Float64, contract.relative(t), qos)
-            for t in waited + contract.TRUTH_TOPICS
+        self._waited_pubs = [self.create_publisher(Float64, contract.relative(t), qos) for t in waited]
+        self._truth_pubs = [
+            self.create_publisher(Float64, contract.relative(t), qos) for t in contract.TRUTH_TOPICS
         ]
+        self._truth: tuple = ()  # this tick's, for _send_truth
         self.health = Health(self, "etv_plant")
         self._command = 0.0
         self._commanded = False  # a finite command has arrived
@@ -305,9 +306,12 @@ class PlantNode(Node):
                 if n:
                     self.health.counters["injected." + name] = n
         waited = (y, y, y2, CODE_OF[stage])  # angle, both sensors, power-stage status
-        truth = (out.theta, out.omega, out.current, out.voltage_applied, out.disturbance)
-        for pub, value in zip(self._pubs, waited + truth):
+        for pub, value in zip(self._waited_pubs, waited):
             publish_float(pub, value)
+        # the truth only the recorder reads: sent once the tick is over (in realtime outside
+        # its timed step; a send waking a reader process took up to a millisecond)
+        self._truth = (out.theta, out.omega, out.current, out.voltage_applied, out.disturbance)
+        self.loop.after_tick(self._send_truth)
         foreign = sum(a.rejected for a in self.authority.values())
         if foreign:
             self.health.counters["rejected_foreign_commands"] = foreign
@@ -322,6 +326,10 @@ class PlantNode(Node):
         else:
             self.health.set(OK, "ok")
         self.health.maybe_publish(tick)
+
+    def _send_truth(self) -> None:
+        for pub, value in zip(self._truth_pubs, self._truth):
+            publish_float(pub, value)
 
     def _report_intruders(self, foreign: int) -> None:
         a = self.authority[contract.VOLTAGE]

@@ -58,14 +58,18 @@ class Health:
         )
 
     def maybe_publish(self, tick: int) -> None:
-        """Publish every ``rate_ticks`` ticks (and on tick 0); in realtime on a shared timer
-        after the period's ticks (:meth:`etv_ros.timer_dispatch.TimerDispatch.defer`)."""
+        """Publish every ``rate_ticks`` ticks (and on tick 0): no tick waits for it, so in
+        realtime on a shared timer after the period's ticks
+        (:meth:`etv_ros.timer_dispatch.TimerDispatch.defer`), else after the watched loop's
+        tick (:meth:`etv_ros.loop.TickLoop.after_tick`)."""
         if tick % self._every == 0:
             from etv_ros.timer_dispatch import TimerDispatch
 
             dispatch = TimerDispatch.running(self._node.context)
             if dispatch is not None:
                 dispatch.defer(self.publish)
+            elif self._loop is not None:
+                self._loop.after_tick(self.publish)
             else:
                 self.publish()
 

@@ -30,6 +30,11 @@ Bad timing of the inputs is counted, never fatal:
   tick in between (which would hang a node without required inputs).
 * ``timing`` (realtime): lateness, deadline misses and step cost of the timer, which
   runs on the steady clock (:class:`etv_ros.timing.TickTiming`).
+
+Work of a tick that no node waits for (sends that only a recorder reads) goes to
+:meth:`TickLoop.after_tick`: it runs once the tick is over, outside its timed step, as the
+DDS sends of a period on a bus do (:mod:`etv_ros.timer_dispatch`); if it overruns the
+period, the next tick starts late and counts it.
 """
 
 from __future__ import annotations
@@ -155,6 +160,7 @@ class TickLoop:
         self._required = [(i.topic, i.lag) for i in self._inputs if i.required]
         self._specs = [(i.topic, i.lag, i.default, i.required) for i in self._inputs]
         self.timing: TickTiming | None = None
+        self._after: list[Callable[[], None]] = []
         from etv_ros.local_bus import LocalBus
 
         bus = LocalBus.of(node.context)  # this process's publishers, delivered without DDS
@@ -263,6 +269,17 @@ class TickLoop:
         self._step(self.tick, dict(self._latest))
         self.tick += 1
         timing.end()
+        self._run_after()
+
+    def after_tick(self, job: Callable[[], None]) -> None:
+        """Run ``job()`` when the current tick's step has returned (realtime: after its
+        timing ends)."""
+        self._after.append(job)
+
+    def _run_after(self) -> None:
+        after = self._after
+        while after:
+            after.pop(0)()
 
     def _on_clock(self, ns: int) -> None:
         tick = int(round(ns * 1e-9 / self.period))
@@ -304,6 +321,7 @@ class TickLoop:
                 fresh[topic] = 0 if v is None else 1
             self._step(tick, values)
             self.tick = tick + 1
+            self._run_after()
 
     @property
     def bursts(self) -> int:
