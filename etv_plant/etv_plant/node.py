@@ -191,7 +191,9 @@ class PlantNode(Node):
         # what the observer and the controller wait for first, the truth (the bag's) last:
         # with the nodes in other processes each send delays the next one by 20-60 us
         waited = (contract.ANGLE, contract.SENSOR_1, contract.SENSOR_2, contract.POWER_STAGE_STATUS)
-        self._waited_pubs = [self.create_publisher(Float64, contract.relative(t), qos) for t in waited]
+        self._waited_pubs = [
+            self.create_publisher(Float64, contract.relative(t), qos) for t in waited
+        ]
         self._truth_pubs = [
             self.create_publisher(Float64, contract.relative(t), qos) for t in contract.TRUTH_TOPICS
         ]
