@@ -197,8 +197,8 @@ class LocalBus:
         which an attached publisher with no reader yet would not send)."""
         now = time.time_ns()
         info = {SEQUENCE: 0, "source_timestamp": now, "received_timestamp": now}
-        for deliver in self._subscribers.get(topic, ()):
-            self._pending.append((deliver, data, info))
+        for subscriber in self._subscribers.get(topic, ()):
+            self._pending.append((subscriber, data, info))
         if not self._draining and self._pending:
             self._drain()
 
