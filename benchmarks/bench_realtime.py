@@ -6,7 +6,7 @@ all nodes in one process (``--processes one``), reference + observer + controlle
 optionally with a CPU hog (a busy-looping process) loading the other core (``--hog``),
 then reads the bag and prints:
 
-* per node (plant, observer, controller): ticks, deadline misses (ticks that started
+* per node (plant, reference, observer, controller): ticks, deadline misses (ticks that started
   a period or more late or finished after the next release, plus releases rcl skipped,
   as % of releases), lateness (callback start minus the release it serves, unfolded)
   p50/p99/max, step cost p50/p99: the nodes' own :class:`etv_ros.timing.TickTiming`
@@ -58,7 +58,7 @@ import numpy as np
 
 GOAL_MISS_RATIO = 2.0  # worst node's misses / the bare timer's
 GOAL_JITTER_P99_US = 500.0
-NODES = ("/etv_plant", "/etv_observer", "/etv_controller")
+NODES = ("/etv_plant", "/etv_reference", "/etv_observer", "/etv_controller")
 
 
 def last_statuses(bag) -> dict[str, dict]:

@@ -70,7 +70,12 @@ def clock_msg(t: float):
 
 
 def levels(diags):
-    return [(s.level, {kv.key: kv.value for kv in s.values}) for d in diags for s in d.status]
+    """(level, the node's own counters) of each status (the loop's ``loop.*`` figures left out)."""
+    return [
+        (s.level, {kv.key: kv.value for kv in s.values if not kv.key.startswith("loop.")})
+        for d in diags
+        for s in d.status
+    ]
 
 
 def test_realtime_follows_the_pwm(ros_context, probe):
@@ -112,6 +117,8 @@ def test_lockstep_one_message_per_tick(ros_context, probe):
     assert len(got) == 41
     assert spin_until(executor, lambda: len(diags) >= 1)
     assert levels(diags)[0] == (DiagnosticStatus.OK, {"clamped": "0"})
+    loop = {kv.key: kv.value for kv in diags[0].status[0].values if kv.key.startswith("loop.")}
+    assert loop["loop.ticks"] == "1"  # sent after tick 0, with the loop's figures
 
 
 def test_lockstep_papers_scenario_and_runtime_parameter(ros_context, probe):

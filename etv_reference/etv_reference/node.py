@@ -75,6 +75,7 @@ class ReferenceNode(Node):
         self._health = Health(self, hardware_id=NODE_NAME, rate_ticks=round(rate_hz))
         self._health.count("clamped", 0)
         self._loop = TickLoop(self, self._step, [], 1.0 / rate_hz, lockstep)
+        self._health.watch(self._loop)  # its reports carry the loop's timing, sent after a tick
         c = self._params.value
         self.get_logger().info(
             f"reference {c.kind} at {rate_hz:g} Hz ({'lockstep' if lockstep else 'realtime'}),"
